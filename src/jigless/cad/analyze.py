@@ -1,0 +1,172 @@
+"""Analysing a product into an assembly plan, for stack-structured products (seed 000, §III.A).
+
+Rules (documented in docs/architecture.md):
+
+* Sequence: parts ordered by the height of their bottom (lowest first); ties broken by name.
+* Mates: each later part joins an earlier part with which it shares a coaxial pair of full cylindrical
+  features, one a hole and one a shaft, radii within :data:`MATE_RADIUS_TOL`, overlapping along the axis by at
+  least :data:`MIN_ENGAGEMENT`. Found geometrically; names and file order play no part.
+* Joint type: radial clearance (hole − shaft) > 0 → ``peg_in_hole``; clearance <= 0 → ``snap_fit`` with the
+  interference recorded and a required force = interference × the hole material's snap stiffness
+  (:mod:`jigless.cad.materials`). The first part is the ``base``.
+* Feasibility: every joint axis is vertical, the moving part can descend onto its mate (a hole it enters
+  opens upwards; a hole it carries opens downwards), and no earlier part that it does not mate with lies in
+  its way from above. Otherwise there is no plan, and :class:`PlanError` names the conflicting parts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from jigless.cad.plan import AssemblyPlan, AssemblyStep, Joint, JointType
+from jigless.cad.product import CylinderFeature, Part, Product
+from jigless.errors import PlanError
+
+MATE_RADIUS_TOL = 1.0e-3
+"""Largest |hole radius − shaft radius| [m] for two coaxial features to count as mating."""
+COAXIAL_TOL = 0.05e-3
+"""Largest distance [m] between two axes (and 1 − |cos| angle tolerance scale) to count as coaxial."""
+MIN_ENGAGEMENT = 0.5e-3
+"""Least axial overlap [m] of two mating features."""
+VERTICAL_COS = np.cos(np.deg2rad(1.0))
+"""A joint axis within 1° of z counts as vertical."""
+Z_TOL = 0.05e-3
+"""Height tolerance [m] when comparing part bottoms and tops."""
+
+
+@dataclass(frozen=True)
+class _Mate:
+    receiving: Part
+    moving_feature: CylinderFeature
+    receiving_feature: CylinderFeature
+    overlap: float
+
+
+def _coaxial(a: CylinderFeature, b: CylinderFeature) -> bool:
+    ua, ub = np.asarray(a.axis), np.asarray(b.axis)
+    if abs(float(np.dot(ua, ub))) < 1.0 - 1e-6:
+        return False
+    d = np.asarray(b.origin) - np.asarray(a.origin)
+    off = d - np.dot(d, ua) * ua
+    return float(np.linalg.norm(off)) < COAXIAL_TOL
+
+
+def _mates(moving: Part, other: Part) -> list[_Mate]:
+    out = []
+    for fm in moving.cylinders:
+        for fr in other.cylinders:
+            if fm.inward == fr.inward or not _coaxial(fm, fr):
+                continue
+            if abs(fm.radius - fr.radius) > MATE_RADIUS_TOL:
+                continue
+            axis = np.asarray(fm.axis)
+            p0 = np.asarray(fm.origin)
+            a0, a1 = fm.axial_range(axis, p0)
+            b0, b1 = fr.axial_range(axis, p0)
+            overlap = min(a1, b1) - max(a0, b0)
+            if overlap >= MIN_ENGAGEMENT:
+                out.append(_Mate(other, fm, fr, overlap))
+    return out
+
+
+def _overlap_xy(a: Part, b: Part) -> bool:
+    return bool(
+        a.bbox_min[0] < b.bbox_max[0] - Z_TOL
+        and b.bbox_min[0] < a.bbox_max[0] - Z_TOL
+        and a.bbox_min[1] < b.bbox_max[1] - Z_TOL
+        and b.bbox_min[1] < a.bbox_max[1] - Z_TOL
+    )
+
+
+def _mm(x: float) -> str:
+    return f"{x * 1e3:.2f} mm"
+
+
+def analyze(product: Product) -> AssemblyPlan:
+    """The stack assembly plan of ``product``.
+
+    Raises:
+        PlanError: no stack sequence exists; the message names the conflicting parts.
+    """
+    parts = sorted(product.parts, key=lambda p: (round(p.bbox_min[2] / Z_TOL), p.name))
+    if not parts:
+        raise PlanError("the product has no parts")
+    base = parts[0]
+    base_c = base.bbox_center
+    steps = [AssemblyStep(0, base.name, Joint(base.name, None, JointType.BASE), (0.0, 0.0, 0.0))]
+    for i, part in enumerate(parts[1:], start=1):
+        earlier = parts[:i]
+        mates = [m for other in earlier for m in _mates(part, other)]
+        if not mates:
+            raise PlanError(
+                f"no stack sequence: {part.name} (bottom at {_mm(part.bbox_min[2])}) has no coaxial hole/shaft "
+                f"pair with any part below it ({', '.join(p.name for p in earlier)})"
+            )
+        # Prefer the longest engagement; among equals, the part placed last.
+        order = {p.name: k for k, p in enumerate(earlier)}
+        mate = max(mates, key=lambda m: (round(m.overlap / Z_TOL), order[m.receiving.name]))
+        axis = np.asarray(mate.moving_feature.axis)
+        if abs(axis[2]) < VERTICAL_COS:
+            raise PlanError(
+                f"no stack sequence: the joint of {part.name} with {mate.receiving.name} has a non-vertical axis"
+            )
+        recv = mate.receiving
+        hole, shaft = (
+            (mate.moving_feature, mate.receiving_feature)
+            if mate.moving_feature.inward
+            else (mate.receiving_feature, mate.moving_feature)
+        )
+        hole_top = max(hole.origin[2], float(hole.end[2]))
+        hole_bottom = min(hole.origin[2], float(hole.end[2]))
+        if not mate.moving_feature.inward and hole_top < recv.bbox_max[2] - Z_TOL:
+            raise PlanError(
+                f"no stack sequence: {part.name} would have to enter the hole of {recv.name} from below "
+                f"(the hole opens at {_mm(hole_bottom)}, under {recv.name}'s top at {_mm(recv.bbox_max[2])})"
+            )
+        if mate.moving_feature.inward and hole_bottom > part.bbox_min[2] + Z_TOL:
+            raise PlanError(
+                f"no stack sequence: {part.name}'s hole does not open downwards, so it cannot go over "
+                f"{recv.name} from above"
+            )
+        mated = {m.receiving.name for m in mates}
+        for other in earlier:
+            if other.name in mated or not _overlap_xy(part, other):
+                continue
+            if other.bbox_max[2] > part.bbox_min[2] + Z_TOL:
+                raise PlanError(
+                    f"no stack sequence: {other.name} (top at {_mm(other.bbox_max[2])}) blocks {part.name} "
+                    f"(bottom at {_mm(part.bbox_min[2])}) from being inserted from above"
+                )
+        clearance = hole.radius - shaft.radius
+        if clearance > 0:
+            jtype, force = JointType.PEG_IN_HOLE, 0.0
+        else:
+            hole_part = part if mate.moving_feature.inward else recv
+            jtype, force = JointType.SNAP_FIT, -clearance * hole_part.material.snap_stiffness
+        ap = np.asarray(shaft.origin)
+        joint = Joint(
+            moving=part.name,
+            receiving=recv.name,
+            type=jtype,
+            axis=(0.0, 0.0, -1.0),
+            axis_point=(float(ap[0]), float(ap[1]), float(ap[2])),
+            depth=float(mate.overlap),
+            clearance=float(clearance),
+            required_force=float(force),
+            moving_feature_inward=mate.moving_feature.inward,
+            hole_radius=hole.radius,
+            shaft_radius=shaft.radius,
+        )
+        off = part.bbox_center - base_c
+        steps.append(AssemblyStep(i, part.name, joint, (float(off[0]), float(off[1]), float(off[2]))))
+    return AssemblyPlan(product.name, tuple(steps))
+
+
+def try_analyze(product: Product) -> tuple[AssemblyPlan | None, str | None]:
+    """``(plan, None)`` or ``(None, reason)``: for listing a product that has no stack plan."""
+    try:
+        return analyze(product), None
+    except PlanError as e:
+        return None, str(e)

@@ -1,0 +1,50 @@
+"""Bundled sample products, built with CadQuery and written as STEP."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import lru_cache
+from pathlib import Path
+
+import cadquery as cq
+
+from jigless.errors import UnknownNameError
+from jigless.samples.stack4 import STACK4_METAL, STACK4_PLASTIC, build_stack4
+
+SAMPLES: dict[str, tuple[str, Callable[[], cq.Assembly]]] = {
+    "stack4-plastic": ("seed-000 product: bottom, shaft, spring, top; PLA", lambda: build_stack4(STACK4_PLASTIC)),
+    "stack4-metal": ("the same structure, slightly different sizes; 316L steel",
+                     lambda: build_stack4(STACK4_METAL)),
+}
+"""Registry: name -> (description, builder). Add a sample by adding an entry."""
+
+DEFAULT_SAMPLE = "stack4-plastic"
+
+
+def sample_names() -> list[str]:
+    return sorted(SAMPLES)
+
+
+def export_sample(name: str, out: str | Path) -> Path:
+    """Write sample ``name`` as an AP214 STEP file at ``out``; returns the path."""
+    if name not in SAMPLES:
+        raise UnknownNameError("sample", name, list(SAMPLES))
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".part")
+    SAMPLES[name][1]().export(str(tmp), exportType="STEP")
+    tmp.replace(out)  # atomic: an interrupted export never leaves half a file
+    return out
+
+
+@lru_cache(maxsize=8)
+def sample_path(name: str, cache_dir: str | None = None) -> Path:
+    """The STEP file of sample ``name``, exported once into a cache directory."""
+    base = Path(cache_dir) if cache_dir else Path.home() / ".cache" / "jigless" / "samples"
+    out = base / f"{name}.step"
+    if not out.exists():
+        export_sample(name, out)
+    return out
+
+
+__all__ = ["DEFAULT_SAMPLE", "SAMPLES", "export_sample", "sample_names", "sample_path"]
