@@ -1,0 +1,64 @@
+"""Inverse kinematics of the arm with mink (differential IK iterated to convergence)."""
+
+from __future__ import annotations
+
+import mink
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from jigless.errors import IKError
+from jigless.pose import Pose
+
+POSITION_TOL_M = 1e-5
+"""IK convergence: position error [m]."""
+ORIENTATION_TOL_RAD = 1e-4
+"""IK convergence: orientation error [rad]."""
+MAX_ITERS = 300
+STEP_DT = 0.05
+"""Integration step of the differential IK [s] (a pseudo-time)."""
+POSTURE_COST = 1e-3
+"""Weight of the pull towards the seed configuration (keeps solutions on the seed's branch)."""
+
+
+class ArmIK:
+    """IK for the TCP site of a robot-only model (the arm and gripper, no parts).
+
+    Args:
+        model: the robot model (its first six joints are the arm).
+        site: the frame to place, a site name.
+    """
+
+    def __init__(self, model: mujoco.MjModel, site: str = "tcp") -> None:
+        self.model = model
+        self.config = mink.Configuration(model)
+        self.task = mink.FrameTask(frame_name=site, frame_type="site", position_cost=1.0, orientation_cost=1.0,
+                                   lm_damping=1e-6)
+        self.posture = mink.PostureTask(model, cost=POSTURE_COST)
+        self.limits = [mink.ConfigurationLimit(model)]
+        self.nq = model.nq
+
+    def solve(self, target: Pose, seed_q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Arm joint angles [rad] (6,) that put the TCP at ``target`` (world), starting from ``seed_q``.
+
+        Raises:
+            IKError: not converged within :data:`MAX_ITERS` (unreachable or singular target).
+        """
+        q = np.zeros(self.nq)
+        q[:6] = seed_q[:6]
+        self.config.update(q)
+        self.posture.set_target(q)
+        self.task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(np.asarray(target.quat)),
+                                                                    np.asarray(target.position)))
+        for _ in range(MAX_ITERS):
+            err = self.task.compute_error(self.config)
+            if np.linalg.norm(err[:3]) < POSITION_TOL_M and np.linalg.norm(err[3:]) < ORIENTATION_TOL_RAD:
+                return np.array(self.config.q[:6])
+            vel = mink.solve_ik(self.config, [self.task, self.posture], STEP_DT, solver="daqp", damping=1e-9,
+                                limits=self.limits)
+            self.config.integrate_inplace(vel, STEP_DT)
+        err = self.task.compute_error(self.config)
+        raise IKError(
+            f"IK did not converge for target {np.round(target.position, 4).tolist()} "
+            f"(residual {np.linalg.norm(err[:3]) * 1e3:.2f} mm, {np.degrees(np.linalg.norm(err[3:])):.2f}°)"
+        )

@@ -1,0 +1,283 @@
+"""The Cell facade: what a skill may use of the robot cell — sensors, actuators and time.
+
+A Cell hides the MuJoCo model and data. Skills read the wrist camera, the F/T sensor, the gripper width and
+the joint states (and the poses the robot's own kinematics give); they never read part poses.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from jigless.errors import IKError, SimulationError
+from jigless.planning.ik import ArmIK
+from jigless.planning.trajectory import quintic, through
+from jigless.pose import Pose
+from jigless.sim.config import CellConfig
+from jigless.sim.controllers import CartesianImpedance, JointMode
+from jigless.sim.gripper import TCP_OFFSET_M
+from jigless.sim.sensors import DepthImage, Wrench
+from jigless.sim.world import World, robot_spec
+
+SETTLE_TOL_RAD = 2e-4
+"""A move has settled when every joint is within this of its goal [rad] ..."""
+SETTLE_MAX_S = 0.6
+"""... or after this long [s]."""
+LINEAR_STEP_M = 0.005
+"""Cartesian moves are IK-solved every this many metres."""
+GRIP_SETTLE_S = 0.15
+"""Time the jaws hold after their command has arrived [s]."""
+JAW_SPEED_MPS = 0.10
+"""Speed of each jaw [m/s] (the 2F-85 closes at 20–150 mm/s)."""
+
+TOOL_DOWN = (0.0, 1.0, 0.0, 0.0)
+"""Tool axis pointing down (−z), tool x along world x."""
+
+
+def tool_down(yaw: float = 0.0) -> tuple[float, float, float, float]:
+    """Tool-down orientation rotated by ``yaw`` [rad] about the world z axis."""
+    c, s = math.cos(yaw / 2), math.sin(yaw / 2)
+    # q = Rz(yaw) ⊗ Rx(π)
+    return (0.0, c, s, 0.0)
+
+
+@dataclass(frozen=True)
+class MotionResult:
+    """reached: whether the goal was reached; duration_s: simulated time taken [s]."""
+
+    reached: bool
+    duration_s: float
+
+
+_IK_CACHE: dict[tuple[object, ...], ArmIK] = {}
+
+
+def _ik_for(cfg: CellConfig) -> ArmIK:
+    key = (cfg.gripper, cfg.camera, cfg.control.joint_kp, cfg.control.joint_kd)
+    if key not in _IK_CACHE:
+        _IK_CACHE[key] = ArmIK(robot_spec(cfg).compile())
+    return _IK_CACHE[key]
+
+
+class Cell:
+    """Sensors and actuators of one simulated robot cell."""
+
+    def __init__(self, world: World, cfg: CellConfig) -> None:
+        self._w = world
+        self._m, self._d = world.model, world.data
+        self.cfg = cfg
+        c = cfg.control
+        self._sub = c.control_substeps
+        self.control_dt = c.timestep_s * c.control_substeps
+        a0 = int(world.arm_act[0])
+        self._act = slice(a0, a0 + 6)
+        q0 = int(world.arm_qadr[0])
+        self._q = slice(q0, q0 + 6)
+        self._dof = world.arm_dofadr.astype(np.int64)
+        self._joint_mode = JointMode(self._m, self._act, np.array(c.joint_kp), np.array(c.joint_kd))
+        self._imp = CartesianImpedance(self._m, self._d, world.tcp_site, self._dof, self._act, c.cart_stiffness,
+                                       c.cart_damping_ratio)
+        self._ik = _ik_for(cfg)
+        self._tare = np.zeros(6)
+        self._renderer: mujoco.Renderer | None = None
+        self._max_force = 0.0
+
+    # ---- time and state -------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self._d.time)
+
+    def joint_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Arm joint angles [rad] and speeds [rad/s]."""
+        return self._d.qpos[self._q].copy(), self._d.qvel[self._dof].copy()
+
+    def tool_pose(self) -> Pose:
+        """The TCP pose from the robot's forward kinematics."""
+        d, s = self._d, self._w.tcp_site
+        return Pose.from_arrays(d.site_xpos[s], _mat2quat(d.site_xmat[s]))
+
+    def gripper_width(self) -> float:
+        """Distance between the finger pads [m]."""
+        q = self._d.qpos[self._w.finger_qadr]
+        return float(self.cfg.gripper.stroke_m - q[0] - q[1])
+
+    # ---- sensors --------------------------------------------------------------------------------------
+    def _raw_wrench(self) -> NDArray[np.float64]:
+        d, w = self._d, self._w
+        return np.concatenate([d.sensordata[w.force_adr:w.force_adr + 3], d.sensordata[w.torque_adr:w.torque_adr + 3]])
+
+    def zero_wrench(self) -> None:
+        """Tare the F/T sensor at the current load."""
+        self._tare = self._raw_wrench()
+
+    def wrench(self) -> Wrench:
+        """The wrist wrench in the sensor (= tool) frame, minus the tare."""
+        r = self._raw_wrench() - self._tare
+        return Wrench((float(r[0]), float(r[1]), float(r[2])), (float(r[3]), float(r[4]), float(r[5])))
+
+    def capture_depth(self) -> DepthImage:
+        """Render the wrist camera's depth image."""
+        cam = self.cfg.camera
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self._m, cam.height_px, cam.width_px)
+            self._renderer.enable_depth_rendering()
+        mujoco.mj_forward(self._m, self._d)
+        self._renderer.update_scene(self._d, camera=self._w.cam_id)
+        depth = self._renderer.render().astype(np.float32)
+        f = 0.5 * cam.height_px / math.tan(math.radians(cam.fovy_deg) / 2)
+        cid = self._w.cam_id
+        pose = Pose.from_arrays(self._d.cam_xpos[cid], _mat2quat(self._d.cam_xmat[cid]))
+        return DepthImage(depth, f, f, cam.width_px / 2, cam.height_px / 2, pose)
+
+    def camera_in_tool(self) -> Pose:
+        """The camera's fixed mounting pose in the tool (TCP) frame (hand–eye calibration)."""
+        o = self.cfg.camera.offset_m
+        return Pose.from_arrays((o[0], o[1], o[2]), (0.0, 1.0, 0.0, 0.0))
+
+    # ---- actuators ------------------------------------------------------------------------------------
+    def _check(self) -> None:
+        w = self._d.warning
+        bad = [i for i in range(len(w)) if w[i].number > 0]
+        if bad:
+            raise SimulationError(f"MuJoCo warning(s) {bad} at t={self.time:.3f} s")
+
+    def _run(self, traj: NDArray[np.float64]) -> None:
+        m, d, act, sub = self._m, self._d, self._act, self._sub
+        for row in traj:
+            d.ctrl[act] = row
+            mujoco.mj_step(m, d, sub)
+
+    def _settle(self, goal: NDArray[np.float64]) -> bool:
+        m, d, sub = self._m, self._d, self._sub
+        d.ctrl[self._act] = goal
+        t_end = d.time + SETTLE_MAX_S
+        while d.time < t_end:
+            if np.max(np.abs(d.qpos[self._q] - goal)) < SETTLE_TOL_RAD:
+                return True
+            mujoco.mj_step(m, d, sub)
+        return bool(np.max(np.abs(d.qpos[self._q] - goal)) < SETTLE_TOL_RAD)
+
+    def ik(self, pose: Pose, seed: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        return self._ik.solve(pose, self._d.qpos[self._q] if seed is None else seed)
+
+    def move_to(self, pose: Pose, speed: float | None = None) -> MotionResult:
+        """Joint-space move to ``pose`` (TCP, world); ``speed`` is the peak joint speed [rad/s]."""
+        t0 = self.time
+        q0 = self._d.qpos[self._q].copy()
+        q1 = self.ik(pose, q0)
+        self._joint_mode.engage()
+        self._run(quintic(q0, q1, speed or self.cfg.control.max_joint_speed, self.control_dt))
+        ok = self._settle(q1)
+        self._check()
+        return MotionResult(ok, self.time - t0)
+
+    def move_linear(self, pose: Pose, speed_mps: float = 0.1) -> MotionResult:
+        """Straight-line TCP move to ``pose`` at ``speed_mps`` [m/s], orientation interpolated."""
+        t0 = self.time
+        start = self.tool_pose()
+        dist = float(np.linalg.norm(pose.p - start.p))
+        n = max(1, int(math.ceil(dist / LINEAR_STEP_M)))
+        q = self._d.qpos[self._q].copy()
+        wps = [q]
+        for k in range(1, n + 1):
+            s = k / n
+            p = start.p + s * (pose.p - start.p)
+            quat = _slerp(start.q, pose.q, s)
+            q = self._ik.solve(Pose.from_arrays(p, quat), q)
+            wps.append(q)
+        way = np.array(wps)
+        durations = np.full(n, max(dist / speed_mps, 0.05) / n)
+        self._joint_mode.engage()
+        self._run(through(way, durations, self.control_dt))
+        ok = self._settle(way[-1])
+        self._check()
+        return MotionResult(ok, self.time - t0)
+
+    def move_compliant(self, pose: Pose, force: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                       speed_mps: float = 0.03, timeout_s: float = 3.0,
+                       stiffness: tuple[float, float] | None = None, stop_tol_m: float = 3e-4) -> MotionResult:
+        """Move the TCP towards ``pose`` under Cartesian impedance, pushing with ``force`` [N] (world frame)
+        on top; stops when within ``stop_tol_m`` [m] of the goal or after ``timeout_s`` [s]."""
+        t0 = self.time
+        start = self.tool_pose()
+        imp = self._imp
+        k = stiffness or self.cfg.control.cart_stiffness
+        imp.set_stiffness(k[0], k[1])
+        imp.engage()
+        ff = np.array([*force, 0.0, 0.0, 0.0])
+        dist = float(np.linalg.norm(pose.p - start.p))
+        ramp_s = max(dist / speed_mps, 0.05)
+        m, d, sub = self._m, self._d, self._sub
+        reached = False
+        t_end = t0 + ramp_s + timeout_s
+        while d.time < t_end:
+            s = min(1.0, (d.time - t0) / ramp_s)
+            target = Pose.from_arrays(start.p + s * (pose.p - start.p), pose.quat)
+            imp.set_target(target, ff * min(1.0, s * 2))
+            imp.compute()
+            mujoco.mj_step(m, d, sub)
+            if s >= 1.0 and np.linalg.norm(d.site_xpos[self._w.tcp_site] - pose.p) < stop_tol_m:
+                reached = True
+                break
+        # hand back to joint control where the arm now is
+        q = d.qpos[self._q].copy()
+        self._joint_mode.engage()
+        d.ctrl[self._act] = q
+        self._check()
+        return MotionResult(reached, self.time - t0)
+
+    def _jaws(self, target: float) -> MotionResult:
+        """Drive the jaw command to ``target`` (finger travel [m]) at :data:`JAW_SPEED_MPS`, then hold."""
+        t0 = self.time
+        d, a = self._d, self._w.grip_act
+        start = float(d.qpos[self._w.finger_qadr[0]])
+        n = max(1, int(math.ceil(abs(target - start) / (JAW_SPEED_MPS * self.control_dt))))
+        for k in range(1, n + 1):
+            d.ctrl[a] = start + (target - start) * k / n
+            mujoco.mj_step(self._m, d, self._sub)
+        self.wait(GRIP_SETTLE_S)
+        return MotionResult(True, self.time - t0)
+
+    def grip(self) -> MotionResult:
+        """Close the jaws until they stop on the part; the force saturates at the configured grip force."""
+        return self._jaws(self.cfg.gripper.stroke_m / 2)
+
+    def release(self) -> MotionResult:
+        """Open the jaws fully."""
+        return self._jaws(0.0)
+
+    def wait(self, seconds: float) -> None:
+        """Hold the current commands for ``seconds`` [s]."""
+        n = max(1, int(round(seconds / self.control_dt)))
+        mujoco.mj_step(self._m, self._d, n * self._sub)
+        self._check()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def _mat2quat(mat: NDArray[np.float64]) -> NDArray[np.float64]:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.asarray(mat, dtype=float).ravel())
+    return q
+
+
+def _slerp(a: NDArray[np.float64], b: NDArray[np.float64], s: float) -> NDArray[np.float64]:
+    d = float(np.dot(a, b))
+    if d < 0:
+        b, d = -b, -d
+    if d > 0.9995:
+        r = a + s * (b - a)
+        return r / np.linalg.norm(r)
+    th = math.acos(d)
+    return (math.sin((1 - s) * th) * a + math.sin(s * th) * b) / math.sin(th)
+
+
+__all__ = ["TCP_OFFSET_M", "TOOL_DOWN", "Cell", "IKError", "MotionResult", "tool_down"]

@@ -1,0 +1,129 @@
+"""Collision geometry for parts that keeps the CAD clearances of mating features.
+
+Turned (axisymmetric) parts — all cylinders and cones on one vertical axis — are cut into axial bands at every
+feature boundary. A band of solid material becomes a cylinder primitive; a band with a bore becomes a ring of
+boxes whose inner faces lie exactly at the bore radius, so the free radius equals the CAD radius; a conical
+band (a chamfer on a shaft) becomes a frustum mesh, which is convex. Any other part gets the convex hull of
+its mesh (never a convex decomposition: coacd closes sub-millimetre clearances).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from jigless.cad.product import Part
+
+RING_SEGMENTS = 16
+"""Boxes per bore ring [-]."""
+MIN_BAND_M = 1e-5
+"""Bands thinner than this [m] are dropped."""
+VOLUME_TOL = 0.03
+"""The band model must reproduce the CAD volume within this fraction, else the part falls back to a hull."""
+
+
+@dataclass(frozen=True)
+class Band:
+    """An axial band of a turned part, in the part's body frame (origin at the bbox centre).
+
+    z0, z1: band limits [m]; r_out: outer radius at z0 and z1 [m]; r_in: bore radius (0 for solid) [m].
+    """
+
+    z0: float
+    z1: float
+    r_out0: float
+    r_out1: float
+    r_in: float
+
+
+@dataclass(frozen=True)
+class TurnedModel:
+    axis_xy: tuple[float, float]
+    bands: tuple[Band, ...]
+
+
+def _radius_at(part: Part, z: float, inward: bool) -> float | None:
+    best: float | None = None
+    for c in part.cylinders:
+        if c.inward != inward:
+            continue
+        lo, hi = sorted((c.origin[2], c.origin[2] + c.length * c.axis[2]))
+        if lo - 1e-9 <= z <= hi + 1e-9:
+            best = c.radius if best is None else (max(best, c.radius) if not inward else max(best, c.radius))
+    for k in part.cones:
+        if k.inward != inward:
+            continue
+        lo = k.origin[2]
+        hi = lo + k.length * k.axis[2]
+        if min(lo, hi) - 1e-9 <= z <= max(lo, hi) + 1e-9 and abs(hi - lo) > 0:
+            t = (z - lo) / (hi - lo)
+            r = k.radius0 + t * (k.radius1 - k.radius0)
+            best = r if best is None else max(best, r)
+    return best
+
+
+def turned_model(part: Part) -> TurnedModel | None:
+    """The band model of ``part`` if it is a turned part with a vertical axis, else None."""
+    feats = [*part.cylinders, *part.cones]
+    if not feats or not any(not f.inward for f in part.cylinders):
+        return None
+    ax0 = np.asarray(feats[0].origin)
+    for f in feats:
+        if abs(f.axis[2]) < 1 - 1e-9:
+            return None
+        if np.hypot(f.origin[0] - ax0[0], f.origin[1] - ax0[1]) > 1e-6:
+            return None
+    c = part.bbox_center
+    zs = {part.bbox_min[2], part.bbox_max[2]}
+    for f in feats:
+        zs.add(f.origin[2])
+        zs.add(f.origin[2] + f.length * f.axis[2])
+    levels = sorted(z for z in zs if part.bbox_min[2] - 1e-9 <= z <= part.bbox_max[2] + 1e-9)
+    bands = []
+    vol = 0.0
+    for z0, z1 in zip(levels[:-1], levels[1:], strict=True):
+        if z1 - z0 < MIN_BAND_M:
+            continue
+        eps = 1e-7
+        ro0 = _radius_at(part, z0 + eps, inward=False)
+        ro1 = _radius_at(part, z1 - eps, inward=False)
+        if ro0 is None or ro1 is None:
+            continue
+        ri = _radius_at(part, 0.5 * (z0 + z1), inward=True) or 0.0
+        bands.append(Band(z0 - c[2], z1 - c[2], ro0, ro1, ri))
+        h = z1 - z0
+        vol += math.pi * h * (ro0 * ro0 + ro0 * ro1 + ro1 * ro1) / 3 - math.pi * ri * ri * h
+    if not bands or abs(vol - part.volume) > VOLUME_TOL * part.volume:
+        return None
+    return TurnedModel((float(ax0[0] - c[0]), float(ax0[1] - c[1])), tuple(bands))
+
+
+def ring_boxes(r_in: float, r_out: float, z0: float, z1: float, n: int = RING_SEGMENTS,
+               closed_outside: bool = True
+               ) -> list[tuple[tuple[float, float, float], tuple[float, float, float], float]]:
+    """Boxes (half sizes, centre, yaw [rad]) of a bore ring whose free radius is exactly ``r_in``.
+
+    Each box's inner face lies at ``r_in``. Any tangential half width >= r_in·tan(π/n) keeps the bore a closed
+    regular polygon of inscribed radius r_in (a box's inner corners hide behind its neighbours' faces); with
+    ``closed_outside`` the half width is r_out·tan(π/n), so the outer surface is closed too. Without it the
+    boxes only meet at the bore (for separate, non-overlapping lip bodies).
+    """
+    out = []
+    half_t = 0.5 * (r_out - r_in)
+    half_w = (r_out if closed_outside else r_in) * math.tan(math.pi / n)
+    zc, hz = 0.5 * (z0 + z1), 0.5 * (z1 - z0)
+    for k in range(n):
+        yaw = 2 * math.pi * k / n
+        rc = r_in + half_t
+        out.append(((half_t, half_w, hz), (rc * math.cos(yaw), rc * math.sin(yaw), zc), yaw))
+    return out
+
+
+def frustum_vertices(r0: float, r1: float, z0: float, z1: float, n: int = 32) -> np.ndarray:
+    """Vertices of a convex frustum (radii r0 at z0, r1 at z1) [m]."""
+    a = np.linspace(0, 2 * math.pi, n, endpoint=False)
+    lo = np.stack([r0 * np.cos(a), r0 * np.sin(a), np.full(n, z0)], axis=1)
+    hi = np.stack([r1 * np.cos(a), r1 * np.sin(a), np.full(n, z1)], axis=1)
+    return np.vstack([lo, hi])

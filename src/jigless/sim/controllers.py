@@ -1,0 +1,97 @@
+"""Controllers that run inside the control loop: joint PD tracking and Cartesian impedance.
+
+Both drive the same joint actuators. In joint mode an actuator is a PD on the joint angle (MuJoCo evaluates
+it in C). In torque mode its gain is retuned to a pure torque motor and the Cartesian impedance law
+
+    τ = Jᵀ (K e − D J q̇ + F_ff) − D_null q̇
+
+is evaluated once per control step with preallocated arrays (gravity is compensated by the bodies' gravcomp).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from jigless.pose import Pose
+
+
+def orientation_error(target: NDArray[np.float64], current: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation vector [rad] taking orientation ``current`` (3×3) to ``target`` (3×3), world frame."""
+    r = target @ current.T
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(r) - 1.0) / 2.0)))
+    if angle < 1e-9:
+        return np.zeros(3)
+    v = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    return v * (angle / (2.0 * math.sin(angle))) if angle < math.pi - 1e-6 else v
+
+
+class JointMode:
+    """Set the arm actuators to joint PD with gains kp [N·m/rad], kd [N·m·s/rad]."""
+
+    def __init__(self, model: mujoco.MjModel, act: slice, kp: NDArray[np.float64], kd: NDArray[np.float64]):
+        self.model, self.act, self.kp, self.kd = model, act, kp, kd
+
+    def engage(self) -> None:
+        m = self.model
+        m.actuator_gainprm[self.act, 0] = self.kp
+        m.actuator_biasprm[self.act, 1] = -self.kp
+        m.actuator_biasprm[self.act, 2] = -self.kd
+
+
+class CartesianImpedance:
+    """Cartesian impedance at the TCP site.
+
+    Args:
+        stiffness: translational [N/m] and rotational [N·m/rad] stiffness; each may be a 3-vector.
+        damping_ratio: critical-damping fraction, against a unit effective mass [-].
+        null_damping: joint damping in the null space [N·m·s/rad].
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, site: int, dof: NDArray[np.int64],
+                 act: slice, stiffness: tuple[float, float], damping_ratio: float = 1.0,
+                 null_damping: float = 2.0) -> None:
+        self.model, self.data, self.site, self.dof, self.act = model, data, site, dof, act
+        self.kp = np.array([stiffness[0]] * 3 + [stiffness[1]] * 3)
+        self.kd = 2.0 * damping_ratio * np.sqrt(self.kp) * np.array([3.0, 3.0, 3.0, 0.5, 0.5, 0.5])
+        self.null_damping = null_damping
+        self.target_p = np.zeros(3)
+        self.target_r = np.eye(3)
+        self.force_ff = np.zeros(6)
+        self._jp = np.zeros((3, model.nv))
+        self._jr = np.zeros((3, model.nv))
+        self._j = np.zeros((6, len(dof)))
+        self._e = np.zeros(6)
+
+    def set_stiffness(self, translational: NDArray[np.float64] | float, rotational: float) -> None:
+        self.kp[:3] = translational
+        self.kp[3:] = rotational
+        self.kd[:] = 2.0 * np.sqrt(self.kp) * np.array([3.0, 3.0, 3.0, 0.5, 0.5, 0.5])
+
+    def set_target(self, pose: Pose, force: NDArray[np.float64] | None = None) -> None:
+        self.target_p[:] = pose.position
+        self.target_r[:] = pose.rotation
+        self.force_ff[:] = 0.0 if force is None else force
+
+    def engage(self) -> None:
+        m = self.model
+        m.actuator_gainprm[self.act, 0] = 1.0
+        m.actuator_biasprm[self.act, 1] = 0.0
+        m.actuator_biasprm[self.act, 2] = 0.0
+
+    def compute(self) -> NDArray[np.float64]:
+        """Joint torques [N·m] for the current state; writes them to the actuators too."""
+        d = self.data
+        mujoco.mj_jacSite(self.model, d, self._jp, self._jr, self.site)
+        self._j[:3] = self._jp[:, self.dof]
+        self._j[3:] = self._jr[:, self.dof]
+        self._e[:3] = self.target_p - d.site_xpos[self.site]
+        self._e[3:] = orientation_error(self.target_r, d.site_xmat[self.site].reshape(3, 3))
+        qd = d.qvel[self.dof]
+        wrench = self.kp * self._e - self.kd * (self._j @ qd) + self.force_ff
+        tau = self._j.T @ wrench - self.null_damping * qd
+        d.ctrl[self.act] = tau
+        return tau

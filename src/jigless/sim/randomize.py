@@ -1,0 +1,56 @@
+"""Randomisation of a trial's initial conditions, drawn from a seeded generator passed in."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from jigless.sim.config import RandomizationConfig
+from jigless.sim.world import World
+
+
+def jitter_feeders(world: World, rc: RandomizationConfig, rng: np.random.Generator) -> None:
+    """Offset each part from its feeder slot by up to ``feeder_jitter_m``, uniformly in a disc."""
+    for part, adr in world.part_qadr.items():
+        r = rc.feeder_jitter_m * math.sqrt(rng.uniform())
+        a = rng.uniform(0, 2 * math.pi)
+        world.data.qpos[adr] += r * math.cos(a)
+        world.data.qpos[adr + 1] += r * math.sin(a)
+        del part
+    mujoco.mj_forward(world.model, world.data)
+
+
+def draw_displacement(rc: RandomizationConfig, rng: np.random.Generator) -> tuple[float, float]:
+    """The base displacement of one trial (x, y) [m]: none with probability 1 − displaced_fraction, else
+    uniform in direction with magnitude uniform in (0, displacement_m]."""
+    u, r, a = rng.uniform(), rng.uniform(), rng.uniform(0, 2 * math.pi)
+    if u >= rc.displaced_fraction or rc.displacement_m == 0:
+        return (0.0, 0.0)
+    mag = rc.displacement_m * max(r, 1e-3)
+    return (mag * math.cos(a), mag * math.sin(a))
+
+
+def displace_part(world: World, part: str, dxy: tuple[float, float]) -> None:
+    """Slide ``part`` across the table by ``dxy`` [m] (a jig-free base knocked out of place)."""
+    adr = world.part_qadr[part]
+    body = world.part_body[part]
+    dof = world.model.jnt_dofadr[world.model.body_jntadr[body]]
+    world.data.qpos[adr] += dxy[0]
+    world.data.qpos[adr + 1] += dxy[1]
+    world.data.qvel[dof:dof + 6] = 0.0
+    wake(world, body)
+    mujoco.mj_forward(world.model, world.data)
+
+
+def wake(world: World, body: int) -> None:
+    """Make a pose set by hand take effect even if ``body`` sleeps: step once with sleeping disabled, which
+    wakes every tree, then allow sleeping again."""
+    del body
+    m, d = world.model, world.data
+    flag = int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    was = m.opt.enableflags & flag
+    m.opt.enableflags &= ~flag
+    mujoco.mj_forward(m, d)
+    m.opt.enableflags |= was

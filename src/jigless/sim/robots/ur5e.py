@@ -1,0 +1,104 @@
+"""A UR5e arm generated from its kinematic and inertial facts (standard DH), with MjSpec.
+
+Links are capsules along the DH segments: the kinematics, joint limits, torque limits and masses are the
+real robot's; the looks are not.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+D = (0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996)
+"""DH d_i [m]."""
+A = (0.0, -0.425, -0.3922, 0.0, 0.0, 0.0)
+"""DH a_i [m]."""
+ALPHA = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)
+"""DH α_i [rad]."""
+MASSES = (3.761, 8.058, 2.846, 1.37, 1.3, 0.365)
+"""Link masses [kg]."""
+TORQUE_LIMITS = (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)
+"""Joint torque limits [N·m]."""
+JOINT_NAMES = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
+LINK_RADII = (0.06, 0.054, 0.045, 0.04, 0.04, 0.035)
+"""Capsule radii of the links [m] (looks and arm collisions)."""
+ARMATURE = (0.5, 0.5, 0.3, 0.1, 0.1, 0.1)
+"""Reflected rotor inertia per joint [kg·m^2]."""
+HOME_Q = (math.pi, -1.9, 1.9, -1.571, -1.571, 0.0)
+"""A tool-down configuration above the table [rad]."""
+
+
+@dataclass(frozen=True)
+class ArmNames:
+    joints: tuple[str, ...]
+    actuators: tuple[str, ...]
+    flange: str
+
+
+def _rx(alpha: float) -> list[float]:
+    return [math.cos(alpha / 2), math.sin(alpha / 2), 0.0, 0.0]
+
+
+def add_ur5e(spec: mujoco.MjSpec, parent: mujoco.MjsBody, kp: tuple[float, ...], kd: tuple[float, ...],
+             prefix: str = "") -> ArmNames:
+    """Add a UR5e under ``parent``; returns the names of its joints, actuators and flange body.
+
+    Each joint gets a general actuator that acts as a joint PD (gains kp [N·m/rad], kd [N·m·s/rad]) whose
+    torque saturates at the UR5e's limits; the controllers may retune it into a torque motor. The bodies
+    are gravity-compensated, as a robot controller does.
+    """
+    body = parent
+    joints, acts = [], []
+    pos = [0.0, 0.0, 0.0]
+    quat = [1.0, 0.0, 0.0, 0.0]
+    for i in range(6):
+        name = f"{prefix}{JOINT_NAMES[i]}"
+        body = body.add_body(name=f"{name}_link", pos=pos, quat=quat)
+        body.gravcomp = 1.0
+        jnt = body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
+                             range=[-2 * math.pi, 2 * math.pi], armature=ARMATURE[i], damping=0.5)
+        jnt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        end = np.array([A[i], 0.0, D[i]])
+        length = float(np.linalg.norm(end))
+        r = LINK_RADII[i]
+        # Inertia: a solid cylinder of the link's mass along its segment, centred at its middle.
+        body.explicitinertial = True
+        body.mass = MASSES[i]
+        body.ipos = (0.5 * end).tolist()
+        ln = max(length, 2 * r)
+        i_ax = 0.5 * MASSES[i] * r * r
+        i_tr = MASSES[i] * (3 * r * r + ln * ln) / 12.0
+        body.inertia = [i_tr, i_tr, i_ax] if D[i] > abs(A[i]) else [i_ax, i_tr, i_tr]
+        if length > 1e-6:
+            body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, *end.tolist()], size=[r, 0, 0],
+                          rgba=[0.55, 0.6, 0.65, 1], contype=4, conaffinity=1, group=1, mass=0)
+        else:
+            body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], rgba=[0.55, 0.6, 0.65, 1],
+                          contype=4, conaffinity=1, group=1, mass=0)
+        act = spec.add_actuator(name=f"{name}_act", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        act.gainprm = [kp[i]] + [0.0] * 9
+        act.biasprm = [0.0, -kp[i], -kd[i]] + [0.0] * 7
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = [-TORQUE_LIMITS[i], TORQUE_LIMITS[i]]
+        joints.append(name)
+        acts.append(act.name)
+        pos = end.tolist()
+        quat = _rx(ALPHA[i])
+    flange = body.add_body(name=f"{prefix}flange", pos=pos, quat=quat)
+    return ArmNames(tuple(joints), tuple(acts), flange.name)
+
+
+def dh_forward(q: np.ndarray) -> np.ndarray:
+    """Flange pose (4×4) of the standard-DH chain at joint angles ``q`` [rad] (for tests)."""
+    t = np.eye(4)
+    for i in range(6):
+        ct, st = math.cos(q[i]), math.sin(q[i])
+        ca, sa = math.cos(ALPHA[i]), math.sin(ALPHA[i])
+        t = t @ np.array([[ct, -st * ca, st * sa, A[i] * ct], [st, ct * ca, -ct * sa, A[i] * st],
+                          [0, sa, ca, D[i]], [0, 0, 0, 1]])
+    return t

@@ -1,0 +1,191 @@
+"""Building the cell's MuJoCo model with MjSpec: table, UR5e, gripper, sensors, camera and the parts."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from jigless.cad.plan import AssemblyPlan, JointType
+from jigless.cad.product import Part, Product
+from jigless.sim.collision import frustum_vertices, ring_boxes, turned_model
+from jigless.sim.config import CellConfig
+from jigless.sim.gripper import GripperNames, add_gripper
+from jigless.sim.robots.ur5e import ArmNames, add_ur5e
+
+PART_SOLREF = (0.004, 1.0)
+"""Contact time constant [s] and damping ratio of part contacts: stiff, for tight fits (>= 2 timesteps)."""
+PART_SOLIMP = (0.95, 0.99, 0.0005, 0.5, 2.0)
+TABLE_HALF = (0.75, 0.6, 0.02)
+TABLE_CENTER = (0.35, 0.0)
+LIP_THICKNESS_M = 0.0015
+"""Radial thickness of the flexible lip segments of a snap-fit bore [m]."""
+LIP_TRAVEL_M = 0.0008
+"""How far a lip segment can flex outwards [m] (more than any interference)."""
+LIP_ARMATURE = 0.1
+"""Reflected inertia of a lip segment [kg]; keeps the lip's natural period well above the timestep."""
+LIP_DAMPING_RATIO = 1.0
+LIP_FRICTION = 0.15
+"""Friction of the lip segments [-] (a smooth snap lip; it overrides the part material's)."""
+CONTYPE_PART, CONTYPE_LIP = 1, 2
+SLEEP_TOLERANCE = 1e-4
+"""Velocity [m/s, rad/s] below which a resting island of bodies falls asleep."""
+
+
+@dataclass(frozen=True)
+class SnapLip:
+    """A snap-fit bore: the part carrying it, its radius [m] and the required seating force [N]."""
+
+    part: str
+    radius: float
+    force: float
+
+
+@dataclass(frozen=True)
+class SceneNames:
+    arm: ArmNames
+    gripper: GripperNames
+    parts: tuple[str, ...]
+    feeder_slots: tuple[tuple[float, float], ...]
+
+
+def snap_lips(plan: AssemblyPlan | None) -> list[SnapLip]:
+    out = []
+    if plan is None:
+        return out
+    for s in plan.steps:
+        j = s.joint
+        if j.type == JointType.SNAP_FIT and j.receiving is not None:
+            holder = j.moving if j.moving_feature_inward else j.receiving
+            out.append(SnapLip(holder, j.hole_radius, j.required_force))
+    return out
+
+
+def _add_part(spec: mujoco.MjSpec, part: Part, pos: tuple[float, float, float], lips: list[SnapLip]) -> None:
+    c = part.bbox_center
+    body = spec.worldbody.add_body(name=part.name, pos=list(pos))
+    body.add_freejoint(name=f"{part.name}_free")
+    body.explicitinertial = True
+    body.mass = part.mass
+    body.ipos = (np.asarray(part.center_of_mass) - c).tolist()
+    i = part.inertia
+    body.fullinertia = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
+    mesh = spec.add_mesh(name=f"{part.name}_mesh")
+    mesh.uservert = (part.mesh.vertices - c).ravel().tolist()
+    mesh.userface = part.mesh.faces.ravel().tolist()
+    mu = part.material.friction
+    common = {"friction": [mu, 0.005, 0.0001], "solref": list(PART_SOLREF), "solimp": list(PART_SOLIMP),
+              "condim": 3, "mass": 0, "rgba": [0.8, 0.5, 0.2, 0.0], "group": 3}
+    body.add_geom(name=f"{part.name}_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name,
+                  contype=0, conaffinity=0, group=2, mass=0,
+                  rgba=[0.85, 0.55, 0.25, 1] if part.material.density < 3000 else [0.7, 0.72, 0.75, 1])
+    model = turned_model(part)
+    if model is None:
+        hull = spec.add_mesh(name=f"{part.name}_hull")
+        hull.uservert = mesh.uservert
+        hull.userface = mesh.userface
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=hull.name, contype=CONTYPE_PART,
+                      conaffinity=1, **common)
+        return
+    ax, ay = model.axis_xy
+    for k, band in enumerate(model.bands):
+        z0, z1 = band.z0, band.z1
+        lip = next((lp for lp in lips if lp.part == part.name and abs(lp.radius - band.r_in) < 1e-6), None)
+        if band.r_in <= 0:
+            if abs(band.r_out0 - band.r_out1) < 1e-7:
+                body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[band.r_out0, 0.5 * (z1 - z0), 0],
+                              pos=[ax, ay, 0.5 * (z0 + z1)], contype=CONTYPE_PART, conaffinity=1, **common)
+            else:
+                fr = spec.add_mesh(name=f"{part.name}_frustum{k}")
+                fr.uservert = frustum_vertices(band.r_out0, band.r_out1, z0, z1).ravel().tolist()
+                body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=fr.name, pos=[ax, ay, 0],
+                              contype=CONTYPE_PART, conaffinity=1, **common)
+            continue
+        r_out = min(band.r_out0, band.r_out1)
+        r_rigid = band.r_in
+        if lip is not None:
+            r_rigid = band.r_in + LIP_THICKNESS_M + LIP_TRAVEL_M
+            _add_lip(body, part, lip, band.r_in, z0, z1, (ax, ay), common)
+        for half, ctr, yaw in ring_boxes(r_rigid, r_out, z0, z1):
+            body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(half), pos=[ctr[0] + ax, ctr[1] + ay, ctr[2]],
+                          quat=[math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)], contype=CONTYPE_PART,
+                          conaffinity=1, **common)
+
+
+def _add_lip(body: mujoco.MjsBody, part: Part, lip: SnapLip, r_in: float, z0: float, z1: float,
+             axis_xy: tuple[float, float], common: dict[str, object]) -> None:
+    """The flexible lip of a snap-fit bore: spring-loaded segments that flex outwards.
+
+    A shaft's 45° chamfer entering the lip must spread every segment by the interference δ. With lip
+    friction μ (:data:`LIP_FRICTION`, which takes precedence over the part's) that wedge needs an axial
+    force of n·k·δ·(1 + μ)/(1 − μ); the segment stiffness k is set so that this equals the analyser's
+    required force. Seating therefore needs real force, and the seated shaft is held by friction μ·n·k·δ.
+    """
+    segments = ring_boxes(r_in, r_in + LIP_THICKNESS_M, z0, z1, closed_outside=False)
+    n = len(segments)
+    interference = max(lip.force / part.material.snap_stiffness, 1e-5)
+    mu = LIP_FRICTION
+    k = lip.force / (n * interference * (1 + mu) / (1 - mu))
+    damping = 2 * LIP_DAMPING_RATIO * math.sqrt(k * LIP_ARMATURE)
+    geom = {**common, "friction": [mu, 0.005, 0.0001], "priority": 1}
+    for idx, (half, ctr, yaw) in enumerate(segments):
+        seg = body.add_body(name=f"{part.name}_lip{idx}", pos=[ctr[0] + axis_xy[0], ctr[1] + axis_xy[1], ctr[2]],
+                            quat=[math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)])
+        seg.explicitinertial = True
+        seg.mass = 0.002
+        seg.inertia = [1e-8, 1e-8, 1e-8]
+        j = seg.add_joint(name=f"{part.name}_lip{idx}_flex", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0],
+                          range=[0.0, LIP_TRAVEL_M], stiffness=k, damping=damping, armature=LIP_ARMATURE)
+        j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        seg.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(half), contype=CONTYPE_LIP, conaffinity=1, **geom)
+
+
+def feeder_slots(n: int, cfg: CellConfig) -> list[tuple[float, float]]:
+    return [(cfg.feeder_origin[0] + k * cfg.feeder_pitch_m, cfg.feeder_origin[1]) for k in range(n)]
+
+
+def build_spec(product: Product, plan: AssemblyPlan | None, cfg: CellConfig) -> tuple[mujoco.MjSpec, SceneNames]:
+    """The cell as an MjSpec: parts stand upright at feeder slots in plan order (file order without a plan)."""
+    spec = mujoco.MjSpec()
+    spec.modelname = f"jigless_{product.name}"
+    spec.compiler.degree = False
+    spec.option.timestep = cfg.control.timestep_s
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.noslip_iterations = 0
+    # Parts resting at the feeders and the finished sub-assembly fall asleep: resting islands cost nothing.
+    spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    spec.option.sleep_tolerance = SLEEP_TOLERANCE
+    spec.visual.global_.offwidth = 960
+    spec.visual.global_.offheight = 720
+    spec.visual.map.znear = 0.01
+    spec.visual.quality.shadowsize = 2048
+    spec.stat.extent = 1.2
+    spec.stat.center = [0.4, 0.0, 0.2]
+    wb = spec.worldbody
+    wb.add_light(pos=[0.4, 0.0, 1.5], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8])
+    wb.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(TABLE_HALF),
+                pos=[TABLE_CENTER[0], TABLE_CENTER[1], -TABLE_HALF[2]], rgba=[0.45, 0.47, 0.5, 1],
+                friction=[cfg.table_friction, 0.005, 0.0001], contype=CONTYPE_PART, conaffinity=1,
+                solref=list(PART_SOLREF), solimp=list(PART_SOLIMP))
+    wb.add_site(name="assembly_area", pos=[*cfg.assembly_area, 0.0005], size=[0.03, 0.0005, 0],
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER, rgba=[0.2, 0.6, 0.2, 0.4])
+    c = cfg.control
+    base = wb.add_body(name="robot_base", pos=[0, 0, 0])
+    base.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.075, 0.01, 0], pos=[0, 0, 0.01],
+                  rgba=[0.3, 0.3, 0.35, 1], contype=0, conaffinity=0)
+    arm = add_ur5e(spec, base, c.joint_kp, c.joint_kd)
+    # The shoulder stands on the table: the base link's own contact with it is not a collision.
+    spec.add_exclude(bodyname1="world", bodyname2=spec.body(f"{arm.joints[0]}_link").name)
+    flange = spec.body(arm.flange)
+    grip = add_gripper(spec, flange, cfg.gripper, cfg.camera)
+    order = [s.part for s in plan.steps] if plan is not None else [p.name for p in product.parts]
+    slots = feeder_slots(len(order), cfg)
+    lips = snap_lips(plan)
+    for name, (x, y) in zip(order, slots, strict=True):
+        part = product.part(name)
+        z = part.bbox_center[2] - part.bbox_min[2] + 1e-4
+        _add_part(spec, part, (x, y, z), lips)
+    return spec, SceneNames(arm, grip, tuple(order), tuple(slots))

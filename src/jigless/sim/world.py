@@ -1,0 +1,79 @@
+"""The simulated world: one compiled MuJoCo model and its data, with name lookups resolved once.
+
+Only the Cell facade, the evaluator and the randomiser hold a World. Skills never see it (the oracle wall).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from jigless.cad.plan import AssemblyPlan
+from jigless.cad.product import Product
+from jigless.sim.config import CellConfig
+from jigless.sim.robots.ur5e import HOME_Q
+from jigless.sim.scene import SceneNames, build_spec
+
+
+@dataclass
+class World:
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    names: SceneNames
+    arm_qadr: np.ndarray
+    arm_dofadr: np.ndarray
+    arm_act: np.ndarray
+    grip_act: int
+    finger_qadr: np.ndarray
+    tcp_site: int
+    ft_site: int
+    cam_id: int
+    force_adr: int
+    torque_adr: int
+    part_body: dict[str, int]
+    part_qadr: dict[str, int]
+    pad_geoms: tuple[int, int]
+
+
+def robot_spec(cfg: CellConfig) -> mujoco.MjSpec:
+    """The arm and gripper alone (for IK): the same kinematics as the cell's robot."""
+    from jigless.sim.gripper import add_gripper
+    from jigless.sim.robots.ur5e import add_ur5e
+
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    base = spec.worldbody.add_body(name="robot_base")
+    arm = add_ur5e(spec, base, cfg.control.joint_kp, cfg.control.joint_kd)
+    add_gripper(spec, spec.body(arm.flange), cfg.gripper, cfg.camera)
+    return spec
+
+
+def build_world(product: Product, plan: AssemblyPlan | None, cfg: CellConfig) -> World:
+    spec, names = build_spec(product, plan, cfg)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    arm_j = [model.joint(n).id for n in names.arm.joints]
+    w = World(
+        model=model,
+        data=data,
+        names=names,
+        arm_qadr=np.array([model.jnt_qposadr[j] for j in arm_j]),
+        arm_dofadr=np.array([model.jnt_dofadr[j] for j in arm_j]),
+        arm_act=np.array([model.actuator(n).id for n in names.arm.actuators]),
+        grip_act=model.actuator(names.gripper.actuator).id,
+        finger_qadr=np.array([model.jnt_qposadr[model.joint(n).id] for n in names.gripper.finger_joints]),
+        tcp_site=model.site(names.gripper.tcp_site).id,
+        ft_site=model.site(names.gripper.ft_site).id,
+        cam_id=model.camera(names.gripper.camera).id,
+        force_adr=int(model.sensor_adr[model.sensor(names.gripper.force_sensor).id]),
+        torque_adr=int(model.sensor_adr[model.sensor(names.gripper.torque_sensor).id]),
+        part_body={p: model.body(p).id for p in names.parts},
+        part_qadr={p: int(model.jnt_qposadr[model.body(p).jntadr[0]]) for p in names.parts},
+        pad_geoms=(model.geom(names.gripper.pad_geoms[0]).id, model.geom(names.gripper.pad_geoms[1]).id),
+    )
+    data.qpos[w.arm_qadr] = HOME_Q
+    data.ctrl[w.arm_act] = HOME_Q
+    mujoco.mj_forward(model, data)
+    return w

@@ -1,0 +1,66 @@
+"""The Skill protocol and what skills know: sensors come through the Cell, knowledge through Knowledge."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from jigless.cad.plan import AssemblyPlan, AssemblyStep
+from jigless.sim.cell import Cell
+
+
+@dataclass(frozen=True)
+class PartFacts:
+    """What the CAD says of a part, in the product frame [m]: bottom and top heights, radius of its outer
+    outline, and the (x, y) of its top face's centre relative to its bounding-box centre."""
+
+    name: str
+    bottom_z: float
+    top_z: float
+    outer_radius: float
+    axis_xy: tuple[float, float]
+
+    @property
+    def height(self) -> float:
+        return self.top_z - self.bottom_z
+
+
+@dataclass(frozen=True)
+class Knowledge:
+    """Product knowledge (from CAD, via the plan) and the cell layout a real integrator would know.
+
+    Attributes:
+        plan: the assembly plan.
+        parts: CAD facts per part name.
+        feeder_xy: nominal feeder slot (x, y) [m] per part name.
+        assembly_area: nominal centre of the assembly area (x, y) [m].
+    """
+
+    plan: AssemblyPlan
+    parts: dict[str, PartFacts]
+    feeder_xy: dict[str, tuple[float, float]]
+    assembly_area: tuple[float, float]
+
+
+@dataclass
+class Memory:
+    """What a skill sequence learns during one trial (its own estimates, never ground truth)."""
+
+    base_xy: tuple[float, float] | None = None
+    grasp_height: dict[str, float] = field(default_factory=dict)
+    """TCP height above the held part's bottom [m] at grasp."""
+
+
+@dataclass(frozen=True)
+class SkillResult:
+    """success_claimed: the skill's own verdict (the evaluator decides the truth); duration_s: simulated."""
+
+    success_claimed: bool
+    duration_s: float
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+class Skill(Protocol):
+    name: str
+
+    def run(self, cell: Cell, step: AssemblyStep, knowledge: Knowledge, memory: Memory) -> SkillResult: ...

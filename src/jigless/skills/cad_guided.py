@@ -1,0 +1,106 @@
+"""Baseline skills, CAD-guided and not learned: localise with the wrist camera, grasp at the part's centre,
+place and insert at the localised target plus the CAD offset. They see only the Cell and the Knowledge."""
+
+from __future__ import annotations
+
+from jigless.cad.plan import AssemblyStep, JointType
+from jigless.planning.tasks import LIFT_M, Action, primitives
+from jigless.pose import Pose
+from jigless.sim.cell import Cell, tool_down
+from jigless.skills.base import Knowledge, Memory, SkillResult
+from jigless.skills.localize import locate
+
+FEEDER_SEARCH_M = 0.045
+"""Search radius around a feeder slot [m] (half the slot pitch)."""
+AREA_SEARCH_M = 0.085
+"""Search radius around the assembly area [m] (covers the 5 cm displacement and the part)."""
+GRASP_WIDTH_TOL_M = 0.004
+"""A grasp is claimed when the jaws stop within this of the part's diameter [m]."""
+INSERT_TOL_M = 0.0015
+"""Insertion is claimed when the TCP ends within this of its seated height [m]."""
+
+
+PAD_REACH_M = 0.001
+"""Parts below narrower than the moving part by more than this are clear of the finger pads [m]."""
+
+
+def _steps(step: AssemblyStep, kn: Knowledge) -> tuple[float, float, float, float | None]:
+    facts = kn.parts[step.part]
+    base = kn.parts[kn.plan.base]
+    seat_bottom = facts.bottom_z - base.bottom_z
+    below = [kn.parts[s.part] for s in kn.plan.steps[: step.index]]
+    wide = [p.top_z for p in below if p.outer_radius > facts.outer_radius - PAD_REACH_M]
+    return facts.bottom_z, facts.top_z, seat_bottom, (max(wide) if wide else None)
+
+
+class CadGrasp:
+    """Grasp a part from its feeder: localise its top face, close on it at the CAD grasp height, lift."""
+
+    name = "cad_grasp"
+
+    def run(self, cell: Cell, step: AssemblyStep, knowledge: Knowledge, memory: Memory) -> SkillResult:
+        t0 = cell.time
+        facts = knowledge.parts[step.part]
+        prims = {p.action: p for p in primitives(step, *_steps(step, knowledge))}
+        xy = locate(cell, facts.height, knowledge.feeder_xy[step.part], FEEDER_SEARCH_M, facts.outer_radius)
+        if xy is None:
+            return SkillResult(False, cell.time - t0, {"reason": "part not found at its feeder"})
+        g = prims[Action.GRASP].tcp_height
+        down = tool_down()
+        cell.release()
+        cell.move_to(Pose.from_arrays((xy[0], xy[1], facts.height + 0.05), down))
+        cell.move_linear(Pose.from_arrays((xy[0], xy[1], g), down), speed_mps=0.15)
+        cell.grip()
+        width = cell.gripper_width()
+        cell.move_linear(Pose.from_arrays((xy[0], xy[1], facts.height + LIFT_M), down), speed_mps=0.25)
+        memory.grasp_height[step.part] = g
+        ok = abs(width - 2 * facts.outer_radius) < GRASP_WIDTH_TOL_M
+        return SkillResult(ok, cell.time - t0, {"located_xy": xy, "jaw_width_m": width})
+
+
+class CadPlaceInsert:
+    """Place the held part over its localised target and insert it: straight down for the base, compliant
+    and force-free for peg-in-hole, compliant with a push for snap fits."""
+
+    name = "cad_place_insert"
+
+    def run(self, cell: Cell, step: AssemblyStep, knowledge: Knowledge, memory: Memory) -> SkillResult:
+        t0 = cell.time
+        facts = knowledge.parts[step.part]
+        prims = {p.action: p for p in primitives(step, *_steps(step, knowledge))}
+        down = tool_down()
+        j = step.joint
+        lift_z = max(f.top_z for f in knowledge.parts.values()) - knowledge.parts[knowledge.plan.base].bottom_z
+        info: dict[str, object] = {}
+        if j.type == JointType.BASE:
+            target = knowledge.assembly_area
+        else:
+            recv = knowledge.parts[j.receiving or knowledge.plan.base]
+            base = knowledge.parts[knowledge.plan.base]
+            near = memory.base_xy or knowledge.assembly_area
+            # carry the part high while the camera looks, so it never hides the target
+            cell.move_linear(Pose.from_arrays((*cell.tool_pose().position[:2], lift_z + LIFT_M), down), 0.25)
+            found = locate(cell, recv.top_z - base.bottom_z, near, 0.085, recv.outer_radius)
+            if found is None:
+                return SkillResult(False, cell.time - t0, {"reason": f"{recv.name} not found"})
+            # CAD offset from the receiving part's top-face centre to the moving part's axis
+            off = (facts.axis_xy[0] - recv.axis_xy[0], facts.axis_xy[1] - recv.axis_xy[1])
+            target = (found[0] + off[0], found[1] + off[1])
+            info["located_xy"] = found
+        place_z = prims[Action.PLACE].tcp_height
+        seat_z = prims[Action.INSERT].tcp_height
+        cell.move_to(Pose.from_arrays((target[0], target[1], place_z + LIFT_M * 0.5), down))
+        cell.move_linear(Pose.from_arrays((target[0], target[1], place_z), down), speed_mps=0.15)
+        seat = Pose.from_arrays((target[0], target[1], seat_z), down)
+        if j.type == JointType.BASE:
+            res = cell.move_linear(seat.translated((0, 0, 0.001)), speed_mps=0.05)
+        else:
+            res = cell.move_compliant(seat, force=(0.0, 0.0, -prims[Action.INSERT].force_n), speed_mps=0.03,
+                                      timeout_s=2.0)
+        reached = abs(cell.tool_pose().position[2] - seat_z) < INSERT_TOL_M
+        cell.release()
+        cell.move_linear(Pose.from_arrays((target[0], target[1], lift_z + LIFT_M), down), speed_mps=0.25)
+        if j.type == JointType.BASE:
+            memory.base_xy = target
+        info["reached"] = bool(res.reached)
+        return SkillResult(reached, cell.time - t0, info)

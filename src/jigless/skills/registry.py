@@ -1,0 +1,20 @@
+"""Skill sets by name: add one by adding an entry."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from jigless.errors import UnknownNameError
+from jigless.skills.base import Skill
+from jigless.skills.cad_guided import CadGrasp, CadPlaceInsert
+
+SKILL_SETS: dict[str, Callable[[], tuple[Skill, Skill]]] = {
+    "baseline": lambda: (CadGrasp(), CadPlaceInsert()),
+}
+
+
+def skill_set(name: str) -> tuple[Skill, Skill]:
+    """(grasp skill, place-and-insert skill) of set ``name``."""
+    if name not in SKILL_SETS:
+        raise UnknownNameError("skill set", name, list(SKILL_SETS))
+    return SKILL_SETS[name]()
