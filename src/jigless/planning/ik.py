@@ -54,8 +54,9 @@ class ArmIK:
             err = self.task.compute_error(self.config)
             if np.linalg.norm(err[:3]) < POSITION_TOL_M and np.linalg.norm(err[3:]) < ORIENTATION_TOL_RAD:
                 return np.array(self.config.q[:6])
-            vel = mink.solve_ik(self.config, [self.task, self.posture], STEP_DT, solver="daqp", damping=1e-9,
-                                limits=self.limits)
+            # the posture pull keeps far targets on the seed's branch; near the goal it would bias the result
+            tasks = [self.task, self.posture] if np.linalg.norm(err[:3]) > 1e-3 else [self.task]
+            vel = mink.solve_ik(self.config, tasks, STEP_DT, solver="daqp", damping=1e-9, limits=self.limits)
             self.config.integrate_inplace(vel, STEP_DT)
         err = self.task.compute_error(self.config)
         raise IKError(

@@ -9,7 +9,7 @@ from enum import StrEnum
 from jigless.cad.plan import AssemblyStep, JointType
 from jigless.sim.gripper import PAD_HALF
 
-PAD_CLEARANCE_M = 0.002
+PAD_CLEARANCE_M = 0.005
 """Lowest gap between the finger pads and the table when grasping [m]."""
 APPROACH_M = 0.03
 """Height above the seated pose at which the place action ends and insertion starts [m]."""

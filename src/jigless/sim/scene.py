@@ -30,6 +30,8 @@ LIP_DAMPING_RATIO = 1.0
 LIP_FRICTION = 0.15
 """Friction of the lip segments [-] (a smooth snap lip; it overrides the part material's)."""
 CONTYPE_PART, CONTYPE_LIP = 1, 2
+IMPRATIO = 10.0
+"""Friction-to-normal impedance ratio: with elliptic cones, keeps held parts from creeping in the grasp."""
 SLEEP_TOLERANCE = 1e-4
 """Velocity [m/s, rad/s] below which a resting island of bodies falls asleep."""
 
@@ -154,7 +156,7 @@ def build_spec(product: Product, plan: AssemblyPlan | None, cfg: CellConfig) -> 
     spec.option.timestep = cfg.control.timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    spec.option.noslip_iterations = 0
+    spec.option.impratio = IMPRATIO
     # Parts resting at the feeders and the finished sub-assembly fall asleep: resting islands cost nothing.
     spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
     spec.option.sleep_tolerance = SLEEP_TOLERANCE

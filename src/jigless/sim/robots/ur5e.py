@@ -27,6 +27,16 @@ LINK_RADII = (0.06, 0.054, 0.045, 0.04, 0.04, 0.035)
 """Capsule radii of the links [m] (looks and arm collisions)."""
 ARMATURE = (0.5, 0.5, 0.3, 0.1, 0.1, 0.1)
 """Reflected rotor inertia per joint [kg·m^2]."""
+CELL_RANGES = (
+    (0.5 * math.pi - 0.3, 1.5 * math.pi + 0.3),
+    (-math.pi, 0.0),
+    (0.0, math.pi),
+    (-2 * math.pi, 2 * math.pi),
+    (-2 * math.pi, 2 * math.pi),
+    (-2 * math.pi, 2 * math.pi),
+)
+"""Joint ranges the cell allows [rad]: the base faces the table (+x), shoulder above, elbow up. The UR5e
+itself allows ±2π on every joint; the narrower ranges keep IK on one branch."""
 HOME_Q = (math.pi, -1.9, 1.9, -1.571, -1.571, 0.0)
 """A tool-down configuration above the table [rad]."""
 
@@ -59,7 +69,7 @@ def add_ur5e(spec: mujoco.MjSpec, parent: mujoco.MjsBody, kp: tuple[float, ...],
         body = body.add_body(name=f"{name}_link", pos=pos, quat=quat)
         body.gravcomp = 1.0
         jnt = body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
-                             range=[-2 * math.pi, 2 * math.pi], armature=ARMATURE[i], damping=0.5)
+                             range=list(CELL_RANGES[i]), armature=ARMATURE[i], damping=0.5)
         jnt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         end = np.array([A[i], 0.0, D[i]])
         length = float(np.linalg.norm(end))

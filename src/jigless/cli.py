@@ -1,0 +1,251 @@
+"""The `jigless` command line. Humans get tables and progress bars; machines get files and --json."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from jigless.errors import JiglessError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help="Learning-based robotic assembly from STEP files.")
+samples_app = typer.Typer(no_args_is_help=True, help="Bundled sample products.")
+bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks that produce the project's figures.")
+app.add_typer(samples_app, name="samples")
+app.add_typer(bench_app, name="bench")
+out = Console()
+err = Console(stderr=True)
+_STATE = {"debug": False}
+
+
+@app.callback()
+def _main(debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks and debug logs.")] = False) -> None:
+    _STATE["debug"] = debug
+    logging.basicConfig(level=logging.DEBUG if debug else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+
+
+def _product_path(file: Path | None) -> str:
+    from jigless.samples import DEFAULT_SAMPLE, sample_path
+
+    if file is None:
+        return str(sample_path(DEFAULT_SAMPLE))
+    return str(file)
+
+
+@app.command()
+def analyze(file: Path, as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False) -> None:
+    """Parts, joints and the assembly sequence of a STEP file."""
+    from jigless.cad import read_step, try_analyze
+
+    product = read_step(file)
+    plan, reason = try_analyze(product)
+    if as_json:
+        obj: dict[str, Any] = {
+            "schema": 1,
+            "units": "m",
+            "parts": [
+                {"name": p.name, "bbox_min": list(p.bbox_min), "bbox_max": list(p.bbox_max), "volume": p.volume,
+                 "mass": p.mass, "center_of_mass": list(p.center_of_mass), "material": p.material.name}
+                for p in product.parts
+            ],
+            "plan": None if plan is None else {"steps": [
+                {"part": s.part, "joint": str(s.joint.type), "mates_with": s.joint.receiving,
+                 "clearance": s.joint.clearance, "depth": s.joint.depth, "required_force": s.joint.required_force}
+                for s in plan.steps]},
+            "plan_error": reason,
+        }
+        sys.stdout.write(json.dumps(obj, indent=2) + "\n")
+        return
+    t = Table(title=f"{product.name}: {len(product.parts)} parts (file units {product.file_units}, shown in mm)")
+    for c in ("part", "size x×y×z", "bottom z", "volume [cm³]", "mass [g]", "material"):
+        t.add_column(c)
+    for p in product.parts:
+        sz = p.size * 1e3
+        t.add_row(p.name, f"{sz[0]:.2f}×{sz[1]:.2f}×{sz[2]:.2f}", f"{p.bbox_min[2] * 1e3:.2f}", f"{p.volume * 1e6:.3f}",
+                  f"{p.mass * 1e3:.1f}", p.material.name)
+    out.print(t)
+    if plan is None:
+        out.print(f"[bold red]no assembly plan[/]: {reason}")
+        return
+    s = Table(title="assembly sequence")
+    for c in ("step", "part", "joint", "mates with", "clearance [mm]", "depth [mm]", "force [N]"):
+        s.add_column(c)
+    for st in plan.steps:
+        j = st.joint
+        s.add_row(str(st.index + 1), st.part, str(j.type), j.receiving or "—",
+                  f"{j.clearance * 1e3:+.3f}" if j.receiving else "—", f"{j.depth * 1e3:.2f}" if j.receiving else "—",
+                  f"{j.required_force:.1f}" if j.required_force else "—")
+    out.print(s)
+
+
+@app.command()
+def assemble(
+    file: Annotated[Path | None, typer.Argument(help="STEP file; default: the bundled stack4-plastic")] = None,
+    trials: Annotated[int, typer.Option(min=1, help="Number of trials.")] = 20,
+    seed: Annotated[int, typer.Option(help="Campaign seed.")] = 0,
+    workers: Annotated[int, typer.Option(min=1, help="Worker processes.")] = 1,
+    out_dir: Annotated[Path | None, typer.Option("--out", help="Run directory (default runs/<product>-<time>).")] = None,
+    displacement: Annotated[float, typer.Option(help="Largest base displacement [m].")] = 0.05,
+    displaced_fraction: Annotated[float, typer.Option(help="Fraction of trials displaced.")] = 0.8,
+    skills: Annotated[str, typer.Option(help="Skill set.")] = "baseline",
+) -> None:
+    """Assemble a product in simulation over many seeded trials; writes a run directory with a report."""
+    from jigless.cad.plan import AssemblyPlan
+    from jigless.report.html import write_report
+    from jigless.runs.campaign import append_jsonl, run_campaign, summarize, write_json
+    from jigless.runs.trial import TrialConfig, load
+    from jigless.sim.config import CellConfig, RandomizationConfig
+    from jigless.sim.render import render_assembled
+    from jigless.skills.registry import skill_set
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    path = _product_path(file)
+    from jigless.cad import read_step
+    from jigless.cad.analyze import analyze as _analyze
+
+    product = read_step(path)
+    plan: AssemblyPlan = _analyze(product)  # a PlanError here is a clear one-line error
+    skill_set(skills)
+    cell = CellConfig(randomization=RandomizationConfig(displacement_m=displacement,
+                                                        displaced_fraction=displaced_fraction))
+    cfg = TrialConfig(product_path=path, cell=cell, skills=skills)
+    run_dir = out_dir or Path("runs") / f"{product.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    write_json(run_dir / "config.json", {**cfg.to_dict(), "trials": trials, "seed": seed, "workers": workers})
+    trials_path = run_dir / "trials.jsonl"
+    trials_path.write_text("")
+    results = []
+    t0 = time.perf_counter()
+    with Progress(TextColumn("assembling"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[ok]} ok"),
+                  TimeElapsedColumn(), console=err) as bar:
+        task = bar.add_task("trials", total=trials, ok=0)
+        for r in run_campaign(cfg, trials, seed, workers):
+            results.append(r)
+            append_jsonl(trials_path, r.to_dict())
+            bar.update(task, advance=1, ok=sum(x.completed for x in results))
+    wall = time.perf_counter() - t0
+    load(path)
+    joints = [(s.part, s.joint.receiving) for s in plan.steps]
+    summary = summarize(results, [s.part for s in plan.steps], joints)
+    write_json(run_dir / "summary.json", summary)
+    write_json(run_dir / "timing.json", {"wall_s": wall, "workers": workers, "trials": trials})
+    (run_dir / "assembled.png").write_bytes(render_assembled(product, plan, cell))
+    write_report(run_dir)
+    _print_summary(summary, product.name)
+    out.print(f"wall time {wall:.1f} s for {trials} trials on {workers} worker(s); run directory: {run_dir}")
+
+
+def _print_summary(summary: dict[str, Any], name: str) -> None:
+    t = Table(title=f"{name}: success rate (%) over {summary['trials']} trials")
+    t.add_column("")
+    t.add_column("")
+    t.add_column("success [%]", justify="right")
+    first = True
+    for k, v in summary["grasp_rate"].items():
+        t.add_row("Grasping" if first else "", k, f"{100 * v:.0f}")
+        first = False
+    first = True
+    for k, v in summary["place_insert_rate"].items():
+        t.add_row("Placing & Inserting" if first else "", k, f"{100 * v:.0f}")
+        first = False
+    t.add_row("[bold]Completion[/]", "", f"[bold]{100 * summary['completion_rate']:.0f}[/]")
+    out.print(t)
+    mct = summary.get("mean_cycle_time_s")
+    out.print(f"mean cycle time (simulated): {mct:.1f} s" if mct else "no trial completed")
+
+
+@app.command()
+def report(run_dir: Path) -> None:
+    """(Re)write RUN_DIR/report.html from a run directory."""
+    from jigless.errors import ConfigError
+    from jigless.report.html import write_report
+
+    for f in ("summary.json", "trials.jsonl", "config.json"):
+        if not (run_dir / f).exists():
+            raise ConfigError(f"{run_dir}: not a run directory (no {f})")
+    out.print(f"wrote {write_report(run_dir)}")
+
+
+@samples_app.command("list")
+def samples_list() -> None:
+    """List the bundled sample products."""
+    from jigless.samples import SAMPLES
+
+    t = Table()
+    t.add_column("name")
+    t.add_column("description")
+    for k, (desc, _) in sorted(SAMPLES.items()):
+        t.add_row(k, desc)
+    out.print(t)
+
+
+@samples_app.command("export")
+def samples_export(name: str, out_file: Path) -> None:
+    """Write sample NAME as a STEP file."""
+    from jigless.samples import export_sample
+
+    out.print(f"wrote {export_sample(name, out_file)}")
+
+
+@bench_app.command("sim-speed")
+def bench_sim_speed(
+    file: Annotated[Path | None, typer.Argument(help="STEP file; default: stack4-plastic")] = None,
+    repeats: int = 5,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """Realtime factor of the cell on one core, and the Cell-control-step over raw-mj_step ratio."""
+    from jigless.bench.sim_speed import sim_speed
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    res = sim_speed(_product_path(file), repeats=repeats)
+    if as_json:
+        sys.stdout.write(json.dumps(res, indent=2) + "\n")
+        return
+    t = Table(title="sim-speed")
+    t.add_column("measure")
+    t.add_column("value", justify="right")
+    for k, v in res.items():
+        t.add_row(k, f"{v:.3f}" if isinstance(v, float) else str(v))
+    out.print(t)
+
+
+def main() -> None:
+    """Entry point: JiglessError and bad input become one line on stderr and exit status 1."""
+    try:
+        app(standalone_mode=False)
+    except JiglessError as e:
+        if _STATE["debug"]:
+            raise
+        err.print(f"error: {e}", markup=False, highlight=False)
+        sys.exit(1)
+    except FileNotFoundError as e:
+        if _STATE["debug"]:
+            raise
+        err.print(f"error: {e}", markup=False, highlight=False)
+        sys.exit(1)
+    except (typer.Exit, SystemExit) as e:
+        code = getattr(e, "exit_code", getattr(e, "code", 0))
+        sys.exit(code)
+    except Exception as e:  # click usage errors and the like
+        import click
+
+        if isinstance(e, click.exceptions.ClickException):
+            e.show()
+            sys.exit(e.exit_code)
+        if isinstance(e, click.exceptions.Abort):
+            err.print("aborted")
+            sys.exit(130)
+        raise
+
+
+if __name__ == "__main__":
+    main()
