@@ -218,6 +218,12 @@ def bench_sim_speed(
     out.print(t)
 
 
+def _fail(message: str) -> None:
+    """One line on stderr (never wrapped), exit status 1."""
+    sys.stderr.write("error: " + " ".join(message.split()) + "\n")
+    sys.exit(1)
+
+
 def main() -> None:
     """Entry point: JiglessError and bad input become one line on stderr and exit status 1."""
     try:
@@ -225,13 +231,11 @@ def main() -> None:
     except JiglessError as e:
         if _STATE["debug"]:
             raise
-        err.print(f"error: {e}", markup=False, highlight=False)
-        sys.exit(1)
-    except FileNotFoundError as e:
+        _fail(str(e))
+    except (FileNotFoundError, PermissionError, IsADirectoryError) as e:
         if _STATE["debug"]:
             raise
-        err.print(f"error: {e}", markup=False, highlight=False)
-        sys.exit(1)
+        _fail(str(e))
     except (typer.Exit, SystemExit) as e:
         code = getattr(e, "exit_code", getattr(e, "code", 0))
         sys.exit(code)

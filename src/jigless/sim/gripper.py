@@ -27,7 +27,7 @@ GRIPPER_MASS_KG = 0.925
 @dataclass(frozen=True)
 class GripperNames:
     finger_joints: tuple[str, str]
-    actuator: str
+    actuators: tuple[str, str]
     tcp_site: str
     ft_site: str
     camera: str
@@ -78,19 +78,23 @@ def add_gripper(spec: mujoco.MjSpec, flange: mujoco.MjsBody, cfg: GripperConfig,
     eq = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=joints[1], name2=joints[0])
     eq.data = [0.0, 1.0] + [0.0] * 10
     eq.solref = [0.004, 1.0]  # a stiff linkage: the jaws stay symmetric under the full grip force
-    act = spec.add_actuator(name=f"{prefix}gripper_act", target=joints[0], trntype=mujoco.mjtTrn.mjTRN_JOINT)
-    act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-    act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-    act.gainprm = [FINGER_KP] + [0.0] * 9
-    act.biasprm = [0.0, -FINGER_KP, -FINGER_KD] + [0.0] * 7
-    act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    # Two fingers share the load through the coupling: the jaw force is half the actuator force each way.
-    act.forcerange = [-2 * cfg.grip_force_n, 2 * cfg.grip_force_n]
-    act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    act.ctrlrange = [0.0, half_open]
+    acts = []
+    for side, jn in zip(("left", "right"), joints, strict=True):
+        act = spec.add_actuator(name=f"{prefix}gripper_{side}_act", target=jn, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        act.gainprm = [FINGER_KP] + [0.0] * 9
+        act.biasprm = [0.0, -FINGER_KP, -FINGER_KD] + [0.0] * 7
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        # each jaw pushes with at most the grip force; driving both keeps the linkage unloaded and the
+        # grasp centred (one driven jaw would bend the coupling and shift the part)
+        act.forcerange = [-cfg.grip_force_n, cfg.grip_force_n]
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.ctrlrange = [0.0, half_open]
+        acts.append(act.name)
     fs = spec.add_sensor(name=f"{prefix}ft_force", type=mujoco.mjtSensor.mjSENS_FORCE, objname=ft.name,
                          objtype=mujoco.mjtObj.mjOBJ_SITE)
     ts = spec.add_sensor(name=f"{prefix}ft_torque", type=mujoco.mjtSensor.mjSENS_TORQUE, objname=ft.name,
                          objtype=mujoco.mjtObj.mjOBJ_SITE)
-    return GripperNames((joints[0], joints[1]), act.name, tcp.name, ft.name, camera.name, fs.name, ts.name,
+    return GripperNames((joints[0], joints[1]), (acts[0], acts[1]), tcp.name, ft.name, camera.name, fs.name, ts.name,
                         (pads[0], pads[1]))

@@ -24,8 +24,12 @@ LIP_THICKNESS_M = 0.0015
 """Radial thickness of the flexible lip segments of a snap-fit bore [m]."""
 LIP_TRAVEL_M = 0.0008
 """How far a lip segment can flex outwards [m] (more than any interference)."""
-LIP_ARMATURE = 0.1
-"""Reflected inertia of a lip segment [kg]; keeps the lip's natural period well above the timestep."""
+LIP_ARMATURE = 0.5
+"""Reflected inertia of a lip segment [kg]: keeps the lip's stop stiff and its period above the timestep."""
+LIP_RATE = 300.0
+"""Spring rate of a lip segment [N/m]: soft, so that the force to spread it is about its preload."""
+LIP_STOP_TIMECONST = 0.004
+"""Time constant of a lip segment's stop [s] (stiff: the preload barely moves it)."""
 LIP_DAMPING_RATIO = 1.0
 LIP_FRICTION = 0.15
 """Friction of the lip segments [-] (a smooth snap lip; it overrides the part material's)."""
@@ -118,19 +122,21 @@ def _add_part(spec: mujoco.MjSpec, part: Part, pos: tuple[float, float, float], 
 
 def _add_lip(body: mujoco.MjsBody, part: Part, lip: SnapLip, r_in: float, z0: float, z1: float,
              axis_xy: tuple[float, float], common: dict[str, object]) -> None:
-    """The flexible lip of a snap-fit bore: spring-loaded segments that flex outwards.
+    """The flexible lip of a snap-fit bore: preloaded, spring-loaded segments that flex outwards.
 
-    A shaft's 45° chamfer entering the lip must spread every segment by the interference δ. With lip
-    friction μ (:data:`LIP_FRICTION`, which takes precedence over the part's) that wedge needs an axial
-    force of n·k·δ·(1 + μ)/(1 − μ); the segment stiffness k is set so that this equals the analyser's
-    required force. Seating therefore needs real force, and the seated shaft is held by friction μ·n·k·δ.
+    Each of the n segments rests against its stop at the bore radius, pressed inwards by a preload F_p
+    (a soft spring, :data:`LIP_RATE`, wound up well past the stop). A shaft's 45° chamfer spreads the lip
+    only when every segment is pushed with F_p radially, which takes an axial force of
+    n·F_p·(1 + μ)/(1 − μ) with the lip friction μ (:data:`LIP_FRICTION`). F_p is chosen so that this equals
+    the analyser's required force. A preload, unlike a stiffness, makes that force independent of the contact
+    softness, so seating needs real force however light the parts are; the seated shaft is then held by the
+    friction μ·n·F_p.
     """
     segments = ring_boxes(r_in, r_in + LIP_THICKNESS_M, z0, z1, closed_outside=False)
     n = len(segments)
-    interference = max(lip.force / part.material.snap_stiffness, 1e-5)
     mu = LIP_FRICTION
-    k = lip.force / (n * interference * (1 + mu) / (1 - mu))
-    damping = 2 * LIP_DAMPING_RATIO * math.sqrt(k * LIP_ARMATURE)
+    preload = lip.force * (1 - mu) / (n * (1 + mu))
+    damping = 2 * LIP_DAMPING_RATIO * math.sqrt(LIP_RATE * LIP_ARMATURE)
     geom = {**common, "friction": [mu, 0.005, 0.0001], "priority": 1}
     for idx, (half, ctr, yaw) in enumerate(segments):
         seg = body.add_body(name=f"{part.name}_lip{idx}", pos=[ctr[0] + axis_xy[0], ctr[1] + axis_xy[1], ctr[2]],
@@ -139,8 +145,11 @@ def _add_lip(body: mujoco.MjsBody, part: Part, lip: SnapLip, r_in: float, z0: fl
         seg.mass = 0.002
         seg.inertia = [1e-8, 1e-8, 1e-8]
         j = seg.add_joint(name=f"{part.name}_lip{idx}_flex", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0],
-                          range=[0.0, LIP_TRAVEL_M], stiffness=k, damping=damping, armature=LIP_ARMATURE)
+                          range=[0.0, LIP_TRAVEL_M], stiffness=LIP_RATE, springref=-preload / LIP_RATE,
+                          damping=damping, armature=LIP_ARMATURE)
         j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        j.solref_limit = [LIP_STOP_TIMECONST, 1.0]
+        j.solimp_limit = [0.95, 0.99, 0.0005, 0.5, 2.0]
         seg.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(half), contype=CONTYPE_LIP, conaffinity=1, **geom)
 
 

@@ -25,7 +25,7 @@ class World:
     arm_qadr: np.ndarray
     arm_dofadr: np.ndarray
     arm_act: np.ndarray
-    grip_act: int
+    grip_act: np.ndarray
     finger_qadr: np.ndarray
     tcp_site: int
     ft_site: int
@@ -62,7 +62,7 @@ def build_world(product: Product, plan: AssemblyPlan | None, cfg: CellConfig) ->
         arm_qadr=np.array([model.jnt_qposadr[j] for j in arm_j]),
         arm_dofadr=np.array([model.jnt_dofadr[j] for j in arm_j]),
         arm_act=np.array([model.actuator(n).id for n in names.arm.actuators]),
-        grip_act=model.actuator(names.gripper.actuator).id,
+        grip_act=np.array([model.actuator(n).id for n in names.gripper.actuators]),
         finger_qadr=np.array([model.jnt_qposadr[model.joint(n).id] for n in names.gripper.finger_joints]),
         tcp_site=model.site(names.gripper.tcp_site).id,
         ft_site=model.site(names.gripper.ft_site).id,
