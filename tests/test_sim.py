@@ -51,54 +51,65 @@ def test_ik_and_control_reach_random_poses(plastic):
         assert math.degrees(quat_angle(got.q, target.q)) < 0.5
 
 
-def _stack_world(product, plan):
+def _robot_push_shaft(product, plan, force):
+    """The robot holds the shaft over the bottom's bore (placed exactly, as a physics test may) and pushes it
+    down under Cartesian impedance with ``force`` [N] on top; returns (world, shaft height error [m])."""
+    from jigless.planning.tasks import Action, primitives
+    from jigless.runs.trial import knowledge_for
+    from jigless.skills.base import Memory
+    from jigless.skills.cad_guided import CadGrasp, _steps
+
+    cfg = CellConfig()
+    w = build_world(product, plan, cfg)
+    cell = Cell(w, cfg)
+    base = product.part(plan.base)
+    adr = w.part_qadr[plan.base]
+    w.data.qpos[adr:adr + 3] = (*cfg.assembly_area, base.bbox_center[2] - base.bbox_min[2] + 1e-4)
+    wake(w, 0)
+    cell.wait(0.2)
+    kn = knowledge_for(product, plan, w, cfg)
+    step = plan.steps[1]
+    assert CadGrasp().run(cell, step, kn, Memory()).success_claimed
+    prims = {p.action: p for p in primitives(step, *_steps(step, kn))}
+    b = w.data.xpos[w.part_body[plan.base]].copy()
+    cell.move_to(Pose.from_arrays((b[0], b[1], prims[Action.PLACE].tcp_height), tool_down()))
+    cell.move_compliant(Pose.from_arrays((b[0], b[1], prims[Action.INSERT].tcp_height), tool_down()),
+                        force=(0.0, 0.0, -force), timeout_s=1.5)
+    rel = w.data.xpos[w.part_body[step.part]] - w.data.xpos[w.part_body[plan.base]]
+    return w, float(rel[2] - step.offset_from_base[2])
+
+
+def test_snap_fit_needs_real_force(plastic):
+    product, plan = plastic
+    required = plan.steps[1].joint.required_force
+    _, err_weak = _robot_push_shaft(product, plan, 0.25 * required)
+    assert err_weak > 0.003, "a quarter of the required force seated the snap fit"
+    w, err_strong = _robot_push_shaft(product, plan, 1.6 * required)
+    assert abs(err_strong) < 0.0005, "1.6 × the required force did not seat the snap fit"
+    assert _warnings(w.data) == []
+
+
+def test_peg_in_hole_needs_no_force(plastic):
+    """The spring dropped over a seated shaft slides down to its seat under its own weight."""
+    product, plan = plastic
     cfg = CellConfig()
     w = build_world(product, plan, cfg)
     base = product.part(plan.base)
     z0 = base.bbox_center[2] - base.bbox_min[2]
-    spots = {s.part: np.asarray(s.offset_from_base) for s in plan.steps}
-    return w, (0.5, 0.1, z0), spots
-
-
-def _place(w, part, pos):
-    adr = w.part_qadr[part]
-    w.data.qpos[adr:adr + 3] = pos
-    w.data.qpos[adr + 3:adr + 7] = (1, 0, 0, 0)
-
-
-def _push(w, part, force, seconds=1.0):
-    m, d = w.model, w.data
+    origin = np.array([*cfg.assembly_area, z0])
+    for step in plan.steps[:2]:
+        adr = w.part_qadr[step.part]
+        w.data.qpos[adr:adr + 3] = origin + np.asarray(step.offset_from_base)
+        w.data.qpos[adr + 3:adr + 7] = (1, 0, 0, 0)
+    spring = plan.steps[2]
+    adr = w.part_qadr[spring.part]
+    w.data.qpos[adr:adr + 3] = origin + np.asarray(spring.offset_from_base) + (0, 0, 0.02)
     wake(w, 0)
-    b = w.part_body[part]
-    d.xfrc_applied[b, 2] = -force
-    for _ in range(int(seconds / m.opt.timestep)):
-        mujoco.mj_step(m, d)
-    d.xfrc_applied[b, 2] = 0.0
-
-
-def test_snap_fit_needs_real_force_and_peg_in_hole_does_not(plastic):
-    product, plan = plastic
-    w, base, spots = _stack_world(product, plan)
-    m, d = w.model, w.data
-    b = np.asarray(base)
-    # park the other parts out of the way
-    _place(w, "bottom", b)
-    _place(w, "spring", (0.3, -0.3, 0.02))
-    _place(w, "top", (0.4, -0.3, 0.02))
-    entry = spots["shaft"] + np.array([0, 0, 0.0095])  # the shaft's chamfer just resting in the lip
-    _place(w, "shaft", b + entry)
-    mujoco.mj_forward(m, d)
-    seated_z = b[2] + spots["shaft"][2]
-    force = plan.steps[1].joint.required_force
-    _push(w, "shaft", 0.25 * force)
-    assert d.xpos[w.part_body["shaft"]][2] - seated_z > 0.005, "a quarter of the required force seats the snap fit"
-    _push(w, "shaft", 2.0 * force)
-    assert abs(d.xpos[w.part_body["shaft"]][2] - seated_z) < 0.0005, "twice the required force fails to seat it"
-    # the spring slides over the seated shaft under its own weight (no force)
-    _place(w, "spring", b + spots["spring"] + np.array([0, 0, 0.02]))
-    _push(w, "spring", 0.0, seconds=1.0)
-    assert abs(d.xpos[w.part_body["spring"]][2] - (b[2] + spots["spring"][2])) < 0.0005
-    assert _warnings(d) == []
+    for _ in range(int(1.0 / w.model.opt.timestep)):
+        mujoco.mj_step(w.model, w.data)
+    rel = w.data.xpos[w.part_body[spring.part]] - w.data.xpos[w.part_body[plan.base]]
+    assert abs(rel[2] - spring.offset_from_base[2]) < 0.0005
+    assert _warnings(w.data) == []
 
 
 def test_wrench_reads_a_held_load(plastic):

@@ -127,3 +127,63 @@ def frustum_vertices(r0: float, r1: float, z0: float, z1: float, n: int = 32) ->
     lo = np.stack([r0 * np.cos(a), r0 * np.sin(a), np.full(n, z0)], axis=1)
     hi = np.stack([r1 * np.cos(a), r1 * np.sin(a), np.full(n, z1)], axis=1)
     return np.vstack([lo, hi])
+
+
+CAP_THICKNESS_M = 0.003
+"""Greatest thickness of an end cap [m], inside the material (thick enough that a falling part cannot pass
+through it in one step); a cap is never thicker than its band."""
+CAP_FEET = 8
+"""Number of round feet that stand for an annular end face."""
+
+
+@dataclass(frozen=True)
+class Cap:
+    """An exposed axial face of a turned part: at height ``z`` [m] (body frame), facing up or down, covering
+    the annulus from ``r0`` to ``r1`` [m] (r0 = 0: a disc)."""
+
+    z: float
+    up: bool
+    r0: float
+    r1: float
+    thickness: float = CAP_THICKNESS_M
+
+
+def _minus(a: tuple[float, float], b: tuple[float, float] | None) -> list[tuple[float, float]]:
+    if b is None or b[1] <= a[0] or b[0] >= a[1]:
+        return [a]
+    out = []
+    if b[0] > a[0]:
+        out.append((a[0], b[0]))
+    if b[1] < a[1]:
+        out.append((b[1], a[1]))
+    return out
+
+
+def end_caps(model: TurnedModel) -> list[Cap]:
+    """The exposed axial faces of a band model: each band's end minus the material of its neighbour."""
+    bands = model.bands
+    caps: list[Cap] = []
+
+    def annulus(b: Band, top: bool) -> tuple[float, float]:
+        return (b.r_in, b.r_out1 if top else b.r_out0)
+
+    for k, b in enumerate(bands):
+        above = bands[k + 1] if k + 1 < len(bands) and abs(bands[k + 1].z0 - b.z1) < 1e-7 else None
+        below = bands[k - 1] if k > 0 and abs(bands[k - 1].z1 - b.z0) < 1e-7 else None
+        for r0, r1 in _minus(annulus(b, True), annulus(above, False) if above else None):
+            if r1 - r0 > 1e-5:
+                caps.append(Cap(b.z1, True, r0, r1, min(CAP_THICKNESS_M, b.z1 - b.z0)))
+        for r0, r1 in _minus(annulus(b, False), annulus(below, True) if below else None):
+            if r1 - r0 > 1e-5:
+                caps.append(Cap(b.z0, False, r0, r1, min(CAP_THICKNESS_M, b.z1 - b.z0)))
+    return caps
+
+
+def cap_cylinders(cap: Cap, n: int = CAP_FEET) -> list[tuple[float, float, float, float]]:
+    """Cylinders (x, y, z, radius) [m] of the cap's thickness that stand for ``cap``: one disc, or ``n``
+    round feet on the annulus's mid radius (none of which reaches into the bore)."""
+    zc = cap.z - 0.5 * cap.thickness if cap.up else cap.z + 0.5 * cap.thickness
+    if cap.r0 <= 0:
+        return [(0.0, 0.0, zc, cap.r1)]
+    rm, rf = 0.5 * (cap.r0 + cap.r1), 0.5 * (cap.r1 - cap.r0)
+    return [(rm * math.cos(2 * math.pi * k / n), rm * math.sin(2 * math.pi * k / n), zc, rf) for k in range(n)]

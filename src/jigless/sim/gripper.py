@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import mujoco
 
 from jigless.sim.config import CameraConfig, GripperConfig
+from jigless.sim.contacts import Bit, geom_class
 
 TCP_OFFSET_M = 0.150
 """Distance from the flange to the centre of the finger pads along the tool axis [m]."""
@@ -46,9 +47,9 @@ def add_gripper(spec: mujoco.MjSpec, flange: mujoco.MjsBody, cfg: GripperConfig,
     palm.ipos = [0, 0, 0.06]
     palm.inertia = [1.5e-3, 1.5e-3, 1.0e-3]
     palm.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.035, 0.01, 0], pos=[0, 0, 0.01],
-                  rgba=[0.2, 0.2, 0.22, 1], contype=4, conaffinity=1, group=1, mass=0)
+                  rgba=[0.2, 0.2, 0.22, 1], group=1, mass=0, **geom_class(Bit.ARM))
     palm.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(PALM_HALF), pos=[0, 0, 0.02 + PALM_HALF[2]],
-                  rgba=[0.15, 0.15, 0.17, 1], contype=4, conaffinity=1, group=1, mass=0)
+                  rgba=[0.15, 0.15, 0.17, 1], group=1, mass=0, **geom_class(Bit.ARM))
     ft = palm.add_site(name=f"{prefix}ft", pos=[0, 0, 0], size=[0.01, 0, 0])
     tcp = palm.add_site(name=f"{prefix}tcp", pos=[0, 0, TCP_OFFSET_M], size=[0.004, 0, 0],
                         rgba=[1, 0, 0, 0.5])
@@ -67,12 +68,12 @@ def add_gripper(spec: mujoco.MjSpec, flange: mujoco.MjsBody, cfg: GripperConfig,
                         axis=[-sign, 0, 0], range=[0.0, half_open - 0.001], damping=5.0, armature=0.05)
         j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         f.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[PAD_HALF[0], PAD_HALF[1], 0.031],
-                   pos=[sign * 0.002, 0, -0.049], rgba=[0.3, 0.3, 0.32, 1], contype=4, conaffinity=1,
-                   group=1, mass=0)
+                   pos=[sign * 0.002, 0, -0.049], rgba=[0.3, 0.3, 0.32, 1], group=1, mass=0,
+                   **geom_class(Bit.ARM))
         pad = f.add_geom(name=f"{prefix}pad_{side}", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(PAD_HALF),
                          rgba=[0.1, 0.1, 0.1, 1], friction=[cfg.pad_friction, PAD_TORSION_M, 0.0], condim=4,
-                         solref=[0.004, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2], contype=2, conaffinity=1,
-                         mass=0)
+                         solref=[0.004, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2], mass=0,
+                         **geom_class(Bit.PAD))
         joints.append(j.name)
         pads.append(pad.name)
     eq = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=joints[1], name2=joints[0])

@@ -10,8 +10,9 @@ import numpy as np
 
 from jigless.cad.plan import AssemblyPlan, JointType
 from jigless.cad.product import Part, Product
-from jigless.sim.collision import frustum_vertices, ring_boxes, turned_model
+from jigless.sim.collision import cap_cylinders, end_caps, frustum_vertices, ring_boxes, turned_model
 from jigless.sim.config import CellConfig
+from jigless.sim.contacts import Bit, geom_class
 from jigless.sim.gripper import GripperNames, add_gripper
 from jigless.sim.robots.ur5e import ArmNames, add_ur5e
 
@@ -33,7 +34,6 @@ LIP_STOP_TIMECONST = 0.004
 LIP_DAMPING_RATIO = 1.0
 LIP_FRICTION = 0.15
 """Friction of the lip segments [-] (a smooth snap lip; it overrides the part material's)."""
-CONTYPE_PART, CONTYPE_LIP = 1, 2
 IMPRATIO = 10.0
 """Friction-to-normal impedance ratio: with elliptic cones, keeps held parts from creeping in the grasp."""
 SLEEP_TOLERANCE = 1e-4
@@ -92,9 +92,12 @@ def _add_part(spec: mujoco.MjSpec, part: Part, pos: tuple[float, float, float], 
         hull = spec.add_mesh(name=f"{part.name}_hull")
         hull.uservert = mesh.uservert
         hull.userface = mesh.userface
-        body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=hull.name, contype=CONTYPE_PART,
-                      conaffinity=1, **common)
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=hull.name, **geom_class(Bit.SOLID), **common)
         return
+    for cap in end_caps(model):
+        for x, y, z, r in cap_cylinders(cap):
+            body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, 0.5 * cap.thickness, 0],
+                          pos=[x + model.axis_xy[0], y + model.axis_xy[1], z], **geom_class(Bit.CAP), **common)
     ax, ay = model.axis_xy
     for k, band in enumerate(model.bands):
         z0, z1 = band.z0, band.z1
@@ -102,12 +105,12 @@ def _add_part(spec: mujoco.MjSpec, part: Part, pos: tuple[float, float, float], 
         if band.r_in <= 0:
             if abs(band.r_out0 - band.r_out1) < 1e-7:
                 body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[band.r_out0, 0.5 * (z1 - z0), 0],
-                              pos=[ax, ay, 0.5 * (z0 + z1)], contype=CONTYPE_PART, conaffinity=1, **common)
+                              pos=[ax, ay, 0.5 * (z0 + z1)], **geom_class(Bit.SOLID), **common)
             else:
                 fr = spec.add_mesh(name=f"{part.name}_frustum{k}")
                 fr.uservert = frustum_vertices(band.r_out0, band.r_out1, z0, z1).ravel().tolist()
                 body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=fr.name, pos=[ax, ay, 0],
-                              contype=CONTYPE_PART, conaffinity=1, **common)
+                              **geom_class(Bit.SOLID), **common)
             continue
         r_out = min(band.r_out0, band.r_out1)
         r_rigid = band.r_in
@@ -116,8 +119,7 @@ def _add_part(spec: mujoco.MjSpec, part: Part, pos: tuple[float, float, float], 
             _add_lip(body, part, lip, band.r_in, z0, z1, (ax, ay), common)
         for half, ctr, yaw in ring_boxes(r_rigid, r_out, z0, z1):
             body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(half), pos=[ctr[0] + ax, ctr[1] + ay, ctr[2]],
-                          quat=[math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)], contype=CONTYPE_PART,
-                          conaffinity=1, **common)
+                          quat=[math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)], **geom_class(Bit.RING), **common)
 
 
 def _add_lip(body: mujoco.MjsBody, part: Part, lip: SnapLip, r_in: float, z0: float, z1: float,
@@ -150,7 +152,7 @@ def _add_lip(body: mujoco.MjsBody, part: Part, lip: SnapLip, r_in: float, z0: fl
         j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         j.solref_limit = [LIP_STOP_TIMECONST, 1.0]
         j.solimp_limit = [0.95, 0.99, 0.0005, 0.5, 2.0]
-        seg.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(half), contype=CONTYPE_LIP, conaffinity=1, **geom)
+        seg.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(half), **geom_class(Bit.LIP), **geom)
 
 
 def feeder_slots(n: int, cfg: CellConfig) -> list[tuple[float, float]]:
@@ -179,7 +181,7 @@ def build_spec(product: Product, plan: AssemblyPlan | None, cfg: CellConfig) -> 
     wb.add_light(pos=[0.4, 0.0, 1.5], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8])
     wb.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(TABLE_HALF),
                 pos=[TABLE_CENTER[0], TABLE_CENTER[1], -TABLE_HALF[2]], rgba=[0.45, 0.47, 0.5, 1],
-                friction=[cfg.table_friction, 0.005, 0.0001], contype=CONTYPE_PART, conaffinity=1,
+                friction=[cfg.table_friction, 0.005, 0.0001], **geom_class(Bit.TABLE),
                 solref=list(PART_SOLREF), solimp=list(PART_SOLIMP))
     wb.add_site(name="assembly_area", pos=[*cfg.assembly_area, 0.0005], size=[0.03, 0.0005, 0],
                 type=mujoco.mjtGeom.mjGEOM_CYLINDER, rgba=[0.2, 0.6, 0.2, 0.4])

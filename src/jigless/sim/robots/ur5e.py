@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from jigless.sim.contacts import Bit, geom_class
+
 D = (0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996)
 """DH d_i [m]."""
 A = (0.0, -0.425, -0.3922, 0.0, 0.0, 0.0)
@@ -84,10 +86,10 @@ def add_ur5e(spec: mujoco.MjSpec, parent: mujoco.MjsBody, kp: tuple[float, ...],
         body.inertia = [i_tr, i_tr, i_ax] if D[i] > abs(A[i]) else [i_ax, i_tr, i_tr]
         if length > 1e-6:
             body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, *end.tolist()], size=[r, 0, 0],
-                          rgba=[0.55, 0.6, 0.65, 1], contype=4, conaffinity=1, group=1, mass=0)
+                          rgba=[0.55, 0.6, 0.65, 1], group=1, mass=0, **geom_class(Bit.ARM))
         else:
             body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], rgba=[0.55, 0.6, 0.65, 1],
-                          contype=4, conaffinity=1, group=1, mass=0)
+                          group=1, mass=0, **geom_class(Bit.ARM))
         act = spec.add_actuator(name=f"{name}_act", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE

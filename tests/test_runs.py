@@ -1,0 +1,43 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def _assemble(sample_dir, out, workers, trials=2):
+    cmd = [sys.executable, "-m", "jigless.cli", "assemble", str(sample_dir / "stack4-plastic.step"),
+           "--trials", str(trials), "--seed", "3", "--workers", str(workers), "--out", str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return r
+
+
+@pytest.mark.slow
+def test_assemble_writes_run_dir_and_is_worker_independent(sample_dir, tmp_path):
+    r = _assemble(sample_dir, tmp_path / "w1", 1)
+    assert "Completion" in r.stdout
+    _assemble(sample_dir, tmp_path / "w2", 2)
+    for f in ("config.json", "trials.jsonl", "summary.json", "report.html", "assembled.png"):
+        assert (tmp_path / "w1" / f).exists(), f
+    s1 = (tmp_path / "w1" / "summary.json").read_text()
+    s2 = (tmp_path / "w2" / "summary.json").read_text()
+    assert s1 == s2
+    summary = json.loads(s1)
+    assert 0.0 <= summary["completion_rate"] <= 1.0
+    assert summary["completion_rate"] == 1.0, summary
+    trials = [json.loads(x) for x in (tmp_path / "w1" / "trials.jsonl").read_text().splitlines()]
+    assert [t["index"] for t in trials] == [0, 1]
+
+
+def test_report_on_a_missing_run_dir_is_one_line(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "jigless.cli", "report", str(tmp_path)], capture_output=True,
+                       text=True)
+    assert r.returncode == 1 and r.stderr.startswith("error:") and len(r.stderr.splitlines()) == 1
+
+
+def test_unknown_sample_lists_valid_names(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "jigless.cli", "samples", "export", "nope", str(tmp_path / "x.step")],
+                       capture_output=True, text=True)
+    assert r.returncode == 1
+    assert "stack4-metal" in r.stderr and "stack4-plastic" in r.stderr

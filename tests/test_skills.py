@@ -1,0 +1,58 @@
+import numpy as np
+import pytest
+
+from jigless.cad import analyze
+from jigless.errors import PlanError
+from jigless.planning.tasks import grasp_height
+from jigless.pose import Pose
+from jigless.sim.sensors import DepthImage
+from jigless.skills.localize import top_centroid
+
+
+def _disc_image(center, radius, top_z, cam_z=0.2, n=224, f=270.0):
+    """A synthetic top-down depth image of a disc of ``radius`` at height ``top_z`` on a table at z=0."""
+    cam = Pose.from_arrays((0.0, 0.0, cam_z), (1, 0, 0, 0))  # looking down −z, x right, y up
+    c = n / 2
+    u, v = np.meshgrid(np.arange(n) + 0.5, np.arange(n) + 0.5)
+    # a ray through the pixel meets the plane z = top_z at depth cam_z − top_z
+    x = (u - c) * (cam_z - top_z) / f
+    y = -(v - c) * (cam_z - top_z) / f
+    inside = np.hypot(x - center[0], y - center[1]) < radius
+    depth = np.where(inside, cam_z - top_z, cam_z).astype(np.float32)
+    return DepthImage(depth, f, f, c, c, cam)
+
+
+def test_top_centroid_finds_a_disc_within_a_tenth_of_a_millimetre():
+    img = _disc_image((0.0123, -0.0071), 0.02, 0.03)
+    x, y, n = top_centroid(img, 0.03, (0.0, 0.0), 0.08)
+    assert n > 1000
+    assert abs(x - 0.0123) < 1e-4 and abs(y + 0.0071) < 1e-4
+
+
+def test_top_centroid_ignores_other_heights():
+    img = _disc_image((0.0, 0.0), 0.02, 0.03)
+    assert top_centroid(img, 0.06, (0.0, 0.0), 0.08) is None
+
+
+def test_grasp_height_clears_table_and_obstacles():
+    assert grasp_height(0.0, 0.05) == pytest.approx(0.025)
+    assert grasp_height(0.0, 0.01) == pytest.approx(0.01)  # never above the top
+    g = grasp_height(0.01, 0.06, obstacle_top_z=0.02)
+    assert g >= 0.02 - 0.01 + 0.018
+
+
+def test_plan_refuses_a_pin_that_enters_from_below(tmp_path):
+    """A block whose blind hole opens downwards, with a pin in it: the pin cannot be inserted from above."""
+    import cadquery as cq
+
+    from jigless.cad import read_step
+
+    block = cq.Workplane("XY").box(30, 30, 20, centered=(True, True, False)).faces("<Z").workplane().hole(8, 12)
+    pin = cq.Workplane("XY").circle(3.9).extrude(10)
+    assy = cq.Assembly(name="pinned")
+    assy.add(block, name="block")
+    assy.add(pin, name="pin", loc=cq.Location((0, 0, 1)))
+    assy.export(str(tmp_path / "pinned.step"), exportType="STEP")
+    product = read_step(tmp_path / "pinned.step")
+    with pytest.raises(PlanError, match="pin would have to enter the hole of block from below"):
+        analyze(product)
