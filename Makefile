@@ -17,8 +17,10 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(VENV)/bin/jigless assemble --trials 20 --seed 0 --workers 2 --out runs/demo
 
-## Set up and run the whole test suite (pytest exits non-zero when it collects no test).
+## Set up, lint, type-check and run the whole test suite (pytest exits 5, a failure, when it collects no test).
 test: $(STAMP)
+	$(VENV)/bin/ruff check src tests
+	$(VENV)/bin/mypy
 	$(PY) -m pytest -q
 
 lint: $(STAMP)

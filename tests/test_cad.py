@@ -17,8 +17,12 @@ def test_samples_analyse_to_the_seed_plan(sample_dir, name, params):
     assert sorted(product.names) == ["bottom", "shaft", "spring", "top"]
     plan = analyze(product)
     assert [s.part for s in plan.steps] == ["bottom", "shaft", "spring", "top"]
-    assert [s.joint.type for s in plan.steps] == [JointType.BASE, JointType.SNAP_FIT, JointType.PEG_IN_HOLE,
-                                                  JointType.SNAP_FIT]
+    assert [s.joint.type for s in plan.steps] == [
+        JointType.BASE,
+        JointType.SNAP_FIT,
+        JointType.PEG_IN_HOLE,
+        JointType.SNAP_FIT,
+    ]
     cl = [s.joint.clearance for s in plan.steps[1:]]
     assert cl[0] == pytest.approx(-params.interference * 1e-3, abs=1e-5)
     assert cl[1] == pytest.approx(params.clearance * 1e-3, abs=1e-5)
@@ -41,10 +45,17 @@ def _export(assy: cq.Assembly, path, unit: str = "MM", schema: str = "AP214CD") 
 def test_mass_properties_match_closed_forms(tmp_path):
     r, h, ri = 10.0, 30.0, 4.0  # mm
     assy = cq.Assembly(name="solids")
-    assy.add(cq.Workplane("XY").circle(r).extrude(h), name="cyl",
-             material=cq.Material("steel", description="a", density=7.85, densityUnit="g/cm^3"))
-    assy.add(cq.Workplane("XY").circle(r).circle(ri).extrude(h), name="tube", loc=cq.Location((50, 0, 0)),
-             material=cq.Material("steel", description="b", density=7.85, densityUnit="g/cm^3"))
+    assy.add(
+        cq.Workplane("XY").circle(r).extrude(h),
+        name="cyl",
+        material=cq.Material("steel", description="a", density=7.85, densityUnit="g/cm^3"),
+    )
+    assy.add(
+        cq.Workplane("XY").circle(r).circle(ri).extrude(h),
+        name="tube",
+        loc=cq.Location((50, 0, 0)),
+        material=cq.Material("steel", description="b", density=7.85, densityUnit="g/cm^3"),
+    )
     _export(assy, tmp_path / "s.step")
     prod = read_step(tmp_path / "s.step")
     rm, hm, rim = r * 1e-3, h * 1e-3, ri * 1e-3
@@ -64,10 +75,22 @@ def test_mass_properties_match_closed_forms(tmp_path):
 
 def test_inch_ap203_nested_assembly_with_fasteners(tmp_path):
     """A plate on a block held by two bolts entering from below, in a nested sub-assembly, in inches."""
-    block = cq.Workplane("XY").box(4, 2, 1, centered=(True, True, False)).faces(">Z").workplane().pushPoints(
-        [(-1, 0), (1, 0)]).hole(0.26)
-    plate = cq.Workplane("XY").box(4, 2, 0.25, centered=(True, True, False)).faces(">Z").workplane().pushPoints(
-        [(-1, 0), (1, 0)]).hole(0.26)
+    block = (
+        cq.Workplane("XY")
+        .box(4, 2, 1, centered=(True, True, False))
+        .faces(">Z")
+        .workplane()
+        .pushPoints([(-1, 0), (1, 0)])
+        .hole(0.26)
+    )
+    plate = (
+        cq.Workplane("XY")
+        .box(4, 2, 0.25, centered=(True, True, False))
+        .faces(">Z")
+        .workplane()
+        .pushPoints([(-1, 0), (1, 0)])
+        .hole(0.26)
+    )
     bolt = cq.Workplane("XY").circle(0.2).extrude(0.2).faces(">Z").workplane().circle(0.125).extrude(1.4)
     path = tmp_path / "bracket.step"
     sub2 = cq.Assembly(name="fasteners")
@@ -117,7 +140,9 @@ def test_bad_inputs_raise_typed_errors(tmp_path, sample_dir):
 def test_cli_bad_input_is_one_line_and_nonzero(tmp_path):
     (tmp_path / "img.step").write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(64))
     for arg in (str(tmp_path / "img.step"), str(tmp_path), str(tmp_path / "nope.step")):
-        r = subprocess.run([sys.executable, "-m", "jigless.cli", "analyze", arg], capture_output=True, text=True)
+        r = subprocess.run(
+            [sys.executable, "-m", "jigless.cli", "analyze", arg], capture_output=True, text=True
+        )
         assert r.returncode != 0
         assert "Traceback" not in r.stderr
         assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith("error:")
@@ -126,8 +151,12 @@ def test_cli_bad_input_is_one_line_and_nonzero(tmp_path):
 def test_cli_analyze_json(sample_dir):
     import json
 
-    r = subprocess.run([sys.executable, "-m", "jigless.cli", "analyze", str(sample_dir / "stack4-metal.step"),
-                        "--json"], capture_output=True, text=True, check=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "jigless.cli", "analyze", str(sample_dir / "stack4-metal.step"), "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     obj = json.loads(r.stdout)
     assert obj["schema"] == 1 and obj["units"] == "m" and obj["plan_error"] is None
     assert [s["joint"] for s in obj["plan"]["steps"]] == ["base", "snap_fit", "peg_in_hole", "snap_fit"]

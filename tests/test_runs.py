@@ -6,8 +6,21 @@ import pytest
 
 
 def _assemble(sample_dir, out, workers, trials=2):
-    cmd = [sys.executable, "-m", "jigless.cli", "assemble", str(sample_dir / "stack4-plastic.step"),
-           "--trials", str(trials), "--seed", "3", "--workers", str(workers), "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "jigless.cli",
+        "assemble",
+        str(sample_dir / "stack4-plastic.step"),
+        "--trials",
+        str(trials),
+        "--seed",
+        "3",
+        "--workers",
+        str(workers),
+        "--out",
+        str(out),
+    ]
     r = subprocess.run(cmd, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
     return r
@@ -31,13 +44,17 @@ def test_assemble_writes_run_dir_and_is_worker_independent(sample_dir, tmp_path)
 
 
 def test_report_on_a_missing_run_dir_is_one_line(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "jigless.cli", "report", str(tmp_path)], capture_output=True,
-                       text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "jigless.cli", "report", str(tmp_path)], capture_output=True, text=True
+    )
     assert r.returncode == 1 and r.stderr.startswith("error:") and len(r.stderr.splitlines()) == 1
 
 
 def test_unknown_sample_lists_valid_names(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "jigless.cli", "samples", "export", "nope", str(tmp_path / "x.step")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "jigless.cli", "samples", "export", "nope", str(tmp_path / "x.step")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 1
     assert "stack4-metal" in r.stderr and "stack4-plastic" in r.stderr

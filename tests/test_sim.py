@@ -64,7 +64,7 @@ def _robot_push_shaft(product, plan, force):
     cell = Cell(w, cfg)
     base = product.part(plan.base)
     adr = w.part_qadr[plan.base]
-    w.data.qpos[adr:adr + 3] = (*cfg.assembly_area, base.bbox_center[2] - base.bbox_min[2] + 1e-4)
+    w.data.qpos[adr : adr + 3] = (*cfg.assembly_area, base.bbox_center[2] - base.bbox_min[2] + 1e-4)
     wake(w, 0)
     cell.wait(0.2)
     kn = knowledge_for(product, plan, w, cfg)
@@ -73,8 +73,11 @@ def _robot_push_shaft(product, plan, force):
     prims = {p.action: p for p in primitives(step, *_steps(step, kn))}
     b = w.data.xpos[w.part_body[plan.base]].copy()
     cell.move_to(Pose.from_arrays((b[0], b[1], prims[Action.PLACE].tcp_height), tool_down()))
-    cell.move_compliant(Pose.from_arrays((b[0], b[1], prims[Action.INSERT].tcp_height), tool_down()),
-                        force=(0.0, 0.0, -force), timeout_s=1.5)
+    cell.move_compliant(
+        Pose.from_arrays((b[0], b[1], prims[Action.INSERT].tcp_height), tool_down()),
+        force=(0.0, 0.0, -force),
+        timeout_s=1.5,
+    )
     rel = w.data.xpos[w.part_body[step.part]] - w.data.xpos[w.part_body[plan.base]]
     return w, float(rel[2] - step.offset_from_base[2])
 
@@ -99,11 +102,11 @@ def test_peg_in_hole_needs_no_force(plastic):
     origin = np.array([*cfg.assembly_area, z0])
     for step in plan.steps[:2]:
         adr = w.part_qadr[step.part]
-        w.data.qpos[adr:adr + 3] = origin + np.asarray(step.offset_from_base)
-        w.data.qpos[adr + 3:adr + 7] = (1, 0, 0, 0)
+        w.data.qpos[adr : adr + 3] = origin + np.asarray(step.offset_from_base)
+        w.data.qpos[adr + 3 : adr + 7] = (1, 0, 0, 0)
     spring = plan.steps[2]
     adr = w.part_qadr[spring.part]
-    w.data.qpos[adr:adr + 3] = origin + np.asarray(spring.offset_from_base) + (0, 0, 0.02)
+    w.data.qpos[adr : adr + 3] = origin + np.asarray(spring.offset_from_base) + (0, 0, 0.02)
     wake(w, 0)
     for _ in range(int(1.0 / w.model.opt.timestep)):
         mujoco.mj_step(w.model, w.data)

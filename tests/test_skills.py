@@ -47,7 +47,9 @@ def test_plan_refuses_a_pin_that_enters_from_below(tmp_path):
 
     from jigless.cad import read_step
 
-    block = cq.Workplane("XY").box(30, 30, 20, centered=(True, True, False)).faces("<Z").workplane().hole(8, 12)
+    block = (
+        cq.Workplane("XY").box(30, 30, 20, centered=(True, True, False)).faces("<Z").workplane().hole(8, 12)
+    )
     pin = cq.Workplane("XY").circle(3.9).extrude(10)
     assy = cq.Assembly(name="pinned")
     assy.add(block, name="block")

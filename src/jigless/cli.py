@@ -17,7 +17,9 @@ from rich.table import Table
 
 from jigless.errors import JiglessError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help="Learning-based robotic assembly from STEP files.")
+app = typer.Typer(
+    add_completion=False, no_args_is_help=True, help="Learning-based robotic assembly from STEP files."
+)
 samples_app = typer.Typer(no_args_is_help=True, help="Bundled sample products.")
 bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks that produce the project's figures.")
 app.add_typer(samples_app, name="samples")
@@ -28,9 +30,13 @@ _STATE = {"debug": False}
 
 
 @app.callback()
-def _main(debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks and debug logs.")] = False) -> None:
+def _main(
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks and debug logs.")] = False,
+) -> None:
     _STATE["debug"] = debug
-    logging.basicConfig(level=logging.DEBUG if debug else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=logging.DEBUG if debug else logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
+    )
 
 
 def _product_path(file: Path | None) -> str:
@@ -42,7 +48,9 @@ def _product_path(file: Path | None) -> str:
 
 
 @app.command()
-def analyze(file: Path, as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False) -> None:
+def analyze(
+    file: Path, as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False
+) -> None:
     """Parts, joints and the assembly sequence of a STEP file."""
     from jigless.cad import read_step, try_analyze
 
@@ -53,25 +61,51 @@ def analyze(file: Path, as_json: Annotated[bool, typer.Option("--json", help="Pr
             "schema": 1,
             "units": "m",
             "parts": [
-                {"name": p.name, "bbox_min": list(p.bbox_min), "bbox_max": list(p.bbox_max), "volume": p.volume,
-                 "mass": p.mass, "center_of_mass": list(p.center_of_mass), "material": p.material.name}
+                {
+                    "name": p.name,
+                    "bbox_min": list(p.bbox_min),
+                    "bbox_max": list(p.bbox_max),
+                    "volume": p.volume,
+                    "mass": p.mass,
+                    "center_of_mass": list(p.center_of_mass),
+                    "material": p.material.name,
+                }
                 for p in product.parts
             ],
-            "plan": None if plan is None else {"steps": [
-                {"part": s.part, "joint": str(s.joint.type), "mates_with": s.joint.receiving,
-                 "clearance": s.joint.clearance, "depth": s.joint.depth, "required_force": s.joint.required_force}
-                for s in plan.steps]},
+            "plan": None
+            if plan is None
+            else {
+                "steps": [
+                    {
+                        "part": s.part,
+                        "joint": str(s.joint.type),
+                        "mates_with": s.joint.receiving,
+                        "clearance": s.joint.clearance,
+                        "depth": s.joint.depth,
+                        "required_force": s.joint.required_force,
+                    }
+                    for s in plan.steps
+                ]
+            },
             "plan_error": reason,
         }
         sys.stdout.write(json.dumps(obj, indent=2) + "\n")
         return
-    t = Table(title=f"{product.name}: {len(product.parts)} parts (file units {product.file_units}, shown in mm)")
+    t = Table(
+        title=f"{product.name}: {len(product.parts)} parts (file units {product.file_units}, shown in mm)"
+    )
     for c in ("part", "size x×y×z", "bottom z", "volume [cm³]", "mass [g]", "material"):
         t.add_column(c)
     for p in product.parts:
         sz = p.size * 1e3
-        t.add_row(p.name, f"{sz[0]:.2f}×{sz[1]:.2f}×{sz[2]:.2f}", f"{p.bbox_min[2] * 1e3:.2f}", f"{p.volume * 1e6:.3f}",
-                  f"{p.mass * 1e3:.1f}", p.material.name)
+        t.add_row(
+            p.name,
+            f"{sz[0]:.2f}×{sz[1]:.2f}×{sz[2]:.2f}",
+            f"{p.bbox_min[2] * 1e3:.2f}",
+            f"{p.volume * 1e6:.3f}",
+            f"{p.mass * 1e3:.1f}",
+            p.material.name,
+        )
     out.print(t)
     if plan is None:
         out.print(f"[bold red]no assembly plan[/]: {reason}")
@@ -81,19 +115,29 @@ def analyze(file: Path, as_json: Annotated[bool, typer.Option("--json", help="Pr
         s.add_column(c)
     for st in plan.steps:
         j = st.joint
-        s.add_row(str(st.index + 1), st.part, str(j.type), j.receiving or "—",
-                  f"{j.clearance * 1e3:+.3f}" if j.receiving else "—", f"{j.depth * 1e3:.2f}" if j.receiving else "—",
-                  f"{j.required_force:.1f}" if j.required_force else "—")
+        s.add_row(
+            str(st.index + 1),
+            st.part,
+            str(j.type),
+            j.receiving or "—",
+            f"{j.clearance * 1e3:+.3f}" if j.receiving else "—",
+            f"{j.depth * 1e3:.2f}" if j.receiving else "—",
+            f"{j.required_force:.1f}" if j.required_force else "—",
+        )
     out.print(s)
 
 
 @app.command()
 def assemble(
-    file: Annotated[Path | None, typer.Argument(help="STEP file; default: the bundled stack4-plastic")] = None,
+    file: Annotated[
+        Path | None, typer.Argument(help="STEP file; default: the bundled stack4-plastic")
+    ] = None,
     trials: Annotated[int, typer.Option(min=1, help="Number of trials.")] = 20,
     seed: Annotated[int, typer.Option(help="Campaign seed.")] = 0,
     workers: Annotated[int, typer.Option(min=1, help="Worker processes.")] = 1,
-    out_dir: Annotated[Path | None, typer.Option("--out", help="Run directory (default runs/<product>-<time>).")] = None,
+    out_dir: Annotated[
+        Path | None, typer.Option("--out", help="Run directory (default runs/<product>-<time>).")
+    ] = None,
     displacement: Annotated[float, typer.Option(help="Largest base displacement [m].")] = 0.05,
     displaced_fraction: Annotated[float, typer.Option(help="Fraction of trials displaced.")] = 0.8,
     skills: Annotated[str, typer.Option(help="Skill set.")] = "baseline",
@@ -115,8 +159,9 @@ def assemble(
     product = read_step(path)
     plan: AssemblyPlan = _analyze(product)  # a PlanError here is a clear one-line error
     skill_set(skills)
-    cell = CellConfig(randomization=RandomizationConfig(displacement_m=displacement,
-                                                        displaced_fraction=displaced_fraction))
+    cell = CellConfig(
+        randomization=RandomizationConfig(displacement_m=displacement, displaced_fraction=displaced_fraction)
+    )
     cfg = TrialConfig(product_path=path, cell=cell, skills=skills)
     run_dir = out_dir or Path("runs") / f"{product.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -125,8 +170,14 @@ def assemble(
     trials_path.write_text("")
     results = []
     t0 = time.perf_counter()
-    with Progress(TextColumn("assembling"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[ok]} ok"),
-                  TimeElapsedColumn(), console=err) as bar:
+    with Progress(
+        TextColumn("assembling"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[ok]} ok"),
+        TimeElapsedColumn(),
+        console=err,
+    ) as bar:
         task = bar.add_task("trials", total=trials, ok=0)
         for r in run_campaign(cfg, trials, seed, workers):
             results.append(r)

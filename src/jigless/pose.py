@@ -94,7 +94,9 @@ class Pose:
     def from_arrays(position: ArrayLike, quat: ArrayLike = (1.0, 0.0, 0.0, 0.0)) -> Pose:
         p = np.asarray(position, dtype=float)
         q = quat_normalize(quat)
-        return Pose((float(p[0]), float(p[1]), float(p[2])), (float(q[0]), float(q[1]), float(q[2]), float(q[3])))
+        return Pose(
+            (float(p[0]), float(p[1]), float(p[2])), (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+        )
 
     @staticmethod
     def from_matrix(t: ArrayLike) -> Pose:

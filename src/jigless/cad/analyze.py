@@ -101,7 +101,8 @@ def analyze(product: Product) -> AssemblyPlan:
         mates = [m for other in earlier for m in _mates(part, other)]
         if not mates:
             raise PlanError(
-                f"no stack sequence: {part.name} (bottom at {_mm(part.bbox_min[2])}) has no coaxial hole/shaft "
+                f"no stack sequence: {part.name} (bottom at {_mm(part.bbox_min[2])}) has no coaxial "
+                "hole/shaft "
                 f"pair with any part below it ({', '.join(p.name for p in earlier)})"
             )
         # Prefer the longest engagement; among equals, the part placed last.
@@ -110,7 +111,8 @@ def analyze(product: Product) -> AssemblyPlan:
         axis = np.asarray(mate.moving_feature.axis)
         if abs(axis[2]) < VERTICAL_COS:
             raise PlanError(
-                f"no stack sequence: the joint of {part.name} with {mate.receiving.name} has a non-vertical axis"
+                f"no stack sequence: the joint of {part.name} with {mate.receiving.name}"
+                " has a non-vertical axis"
             )
         recv = mate.receiving
         hole, shaft = (

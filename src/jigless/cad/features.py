@@ -91,8 +91,17 @@ def _face_raw(face: TopoDS_Shape) -> _Raw | None:
     # Re-anchor the axis point at its closest point to the world origin, for merging.
     anchor = base - np.dot(base, up) * up
     shift = float(np.dot(base - anchor, up))
-    return _Raw("cyl" if kind == GeomAbs_Cylinder else "cone", up, anchor, r0, r1, t0 + shift, t1 + shift,
-                inward, span)
+    return _Raw(
+        "cyl" if kind == GeomAbs_Cylinder else "cone",
+        up,
+        anchor,
+        r0,
+        r1,
+        t0 + shift,
+        t1 + shift,
+        inward,
+        span,
+    )
 
 
 def _same(a: _Raw, b: _Raw) -> bool:
@@ -108,8 +117,9 @@ def _same(a: _Raw, b: _Raw) -> bool:
     )
 
 
-def extract_features(shape: TopoDS_Shape, scale: float) -> tuple[tuple[CylinderFeature, ...],
-                                                                   tuple[ConeFeature, ...]]:
+def extract_features(
+    shape: TopoDS_Shape, scale: float
+) -> tuple[tuple[CylinderFeature, ...], tuple[ConeFeature, ...]]:
     """Full cylinders and cones of ``shape`` (already in world placement), lengths multiplied by ``scale``."""
     merged: list[_Raw] = []
     exp = TopExp_Explorer(shape, TopAbs_FACE)

@@ -51,8 +51,12 @@ def lookup(name: str | None, density: float | None = None) -> Material:
                 base = mat
                 break
         else:
-            base = Material(name.strip(), DEFAULT_MATERIAL.density, DEFAULT_MATERIAL.friction,
-                            DEFAULT_MATERIAL.snap_stiffness)
+            base = Material(
+                name.strip(),
+                DEFAULT_MATERIAL.density,
+                DEFAULT_MATERIAL.friction,
+                DEFAULT_MATERIAL.snap_stiffness,
+            )
     if density is not None and density > 0:
         return Material(base.name, float(density), base.friction, base.snap_stiffness)
     return base

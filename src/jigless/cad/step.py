@@ -139,8 +139,9 @@ def _mesh(shape: TopoDS_Shape) -> Mesh:
     return Mesh(np.vstack(verts) * MM, np.vstack(faces).astype(np.int32))
 
 
-def _part(name: str, solid: TopoDS_Shape, loc: TopLoc_Location, mat_name: str | None,
-          density: float | None) -> Part:
+def _part(
+    name: str, solid: TopoDS_Shape, loc: TopLoc_Location, mat_name: str | None, density: float | None
+) -> Part:
     material = lookup(mat_name, density)
     props = GProp_GProps()
     BRepGProp.VolumeProperties_s(solid, props)
@@ -216,8 +217,13 @@ def read_step(path: str | Path) -> Product:
 
     found: list[tuple[str, TopoDS_Shape, TopLoc_Location, str | None, float | None, tuple[str, ...]]] = []
 
-    def visit(label: TDF_Label, loc: TopLoc_Location, inst_name: str, mat: tuple[str | None, float | None],
-              tree: tuple[str, ...]) -> None:
+    def visit(
+        label: TDF_Label,
+        loc: TopLoc_Location,
+        inst_name: str,
+        mat: tuple[str | None, float | None],
+        tree: tuple[str, ...],
+    ) -> None:
         ref = TDF_Label()
         if XCAFDoc_ShapeTool.IsReference_s(label):
             XCAFDoc_ShapeTool.GetReferredShape_s(label, ref)

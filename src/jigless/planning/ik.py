@@ -32,8 +32,9 @@ class ArmIK:
     def __init__(self, model: mujoco.MjModel, site: str = "tcp") -> None:
         self.model = model
         self.config = mink.Configuration(model)
-        self.task = mink.FrameTask(frame_name=site, frame_type="site", position_cost=1.0, orientation_cost=1.0,
-                                   lm_damping=1e-6)
+        self.task = mink.FrameTask(
+            frame_name=site, frame_type="site", position_cost=1.0, orientation_cost=1.0, lm_damping=1e-6
+        )
         self.posture = mink.PostureTask(model, cost=POSTURE_COST)
         self.limits = [mink.ConfigurationLimit(model)]
         self.nq = model.nq
@@ -48,8 +49,11 @@ class ArmIK:
         q[:6] = seed_q[:6]
         self.config.update(q)
         self.posture.set_target(q)
-        self.task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(np.asarray(target.quat)),
-                                                                    np.asarray(target.position)))
+        self.task.set_target(
+            mink.SE3.from_rotation_and_translation(
+                mink.SO3(np.asarray(target.quat)), np.asarray(target.position)
+            )
+        )
         for _ in range(MAX_ITERS):
             err = self.task.compute_error(self.config)
             if np.linalg.norm(err[:3]) < POSITION_TOL_M and np.linalg.norm(err[3:]) < ORIENTATION_TOL_RAD:

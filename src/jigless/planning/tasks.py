@@ -48,8 +48,13 @@ def grasp_height(bottom_z: float, top_z: float, obstacle_top_z: float | None = N
     return min(max(0.5 * h, low), h)
 
 
-def primitives(step: AssemblyStep, part_bottom_z: float, part_top_z: float, seat_bottom_z: float,
-               obstacle_top_z: float | None = None) -> list[Primitive]:
+def primitives(
+    step: AssemblyStep,
+    part_bottom_z: float,
+    part_top_z: float,
+    seat_bottom_z: float,
+    obstacle_top_z: float | None = None,
+) -> list[Primitive]:
     """The primitive actions of one step; heights are world z of the TCP [m].
 
     Args:

@@ -10,8 +10,13 @@ QUINTIC_PEAK = 1.875
 MIN_DURATION_S = 0.05
 
 
-def quintic(q0: NDArray[np.float64], q1: NDArray[np.float64], max_speed: float, dt: float,
-            min_duration: float = MIN_DURATION_S) -> NDArray[np.float64]:
+def quintic(
+    q0: NDArray[np.float64],
+    q1: NDArray[np.float64],
+    max_speed: float,
+    dt: float,
+    min_duration: float = MIN_DURATION_S,
+) -> NDArray[np.float64]:
     """A rest-to-rest quintic from ``q0`` to ``q1`` whose peak joint speed is ``max_speed`` [rad/s],
     sampled every ``dt`` [s]; returns (n, dof), the last row equal to ``q1``."""
     span = float(np.max(np.abs(q1 - q0))) if q0.size else 0.0

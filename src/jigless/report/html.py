@@ -12,7 +12,7 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 
 def _png(fig: Any) -> str:
@@ -56,7 +56,9 @@ def plots(trials: list[dict[str, Any]], summary: dict[str, Any]) -> list[tuple[s
 def write_report(run_dir: Path, image_png: bytes | None = None) -> Path:
     """Write ``run_dir/report.html`` from its summary.json, trials.jsonl and config.json."""
     summary = json.loads((run_dir / "summary.json").read_text())
-    trials = [json.loads(line) for line in (run_dir / "trials.jsonl").read_text().splitlines() if line.strip()]
+    trials = [
+        json.loads(line) for line in (run_dir / "trials.jsonl").read_text().splitlines() if line.strip()
+    ]
     config = json.loads((run_dir / "config.json").read_text())
     img_path = run_dir / "assembled.png"
     if image_png is None and img_path.exists():
@@ -66,7 +68,8 @@ def write_report(run_dir: Path, image_png: bytes | None = None) -> Path:
         "<style>body{font-family:sans-serif;max-width:1000px;margin:2em auto}td,th{padding:2px 10px}"
         "table{border-collapse:collapse}tr:nth-child(even){background:#f3f3f3}</style></head><body>",
         f"<h1>jigless run: {html.escape(run_dir.name)}</h1>",
-        f"<p>product: <code>{html.escape(str(config.get('product_path')))}</code>, trials: {summary['trials']}, "
+        f"<p>product: <code>{html.escape(str(config.get('product_path')))}</code>, "
+        f"trials: {summary['trials']}, "
         f"seed: {config.get('seed')}, skills: {html.escape(str(config.get('skills')))}</p>",
         "<h2>Results (seed 000 Table II layout)</h2><table><tr><th>measure</th><th>success</th></tr>",
     ]
@@ -78,8 +81,11 @@ def write_report(run_dir: Path, image_png: bytes | None = None) -> Path:
     mct = summary.get("mean_cycle_time_s")
     parts.append(f"<p>Mean cycle time (simulated): {mct:.1f} s</p>" if mct else "<p>No trial completed.</p>")
     if image_png:
-        parts.append("<h2>An assembled product</h2><img src='data:image/png;base64,"
-                     + base64.b64encode(image_png).decode() + "' width='640'>")
+        parts.append(
+            "<h2>An assembled product</h2><img src='data:image/png;base64,"
+            + base64.b64encode(image_png).decode()
+            + "' width='640'>"
+        )
     for title, b64 in plots(trials, summary):
         parts.append(f"<h2>{html.escape(title)}</h2><img src='data:image/png;base64,{b64}'>")
     parts.append("</body></html>")

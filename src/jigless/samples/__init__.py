@@ -12,9 +12,14 @@ from jigless.errors import UnknownNameError
 from jigless.samples.stack4 import STACK4_METAL, STACK4_PLASTIC, build_stack4
 
 SAMPLES: dict[str, tuple[str, Callable[[], cq.Assembly]]] = {
-    "stack4-plastic": ("seed-000 product: bottom, shaft, spring, top; PLA", lambda: build_stack4(STACK4_PLASTIC)),
-    "stack4-metal": ("the same structure, slightly different sizes; 316L steel",
-                     lambda: build_stack4(STACK4_METAL)),
+    "stack4-plastic": (
+        "seed-000 product: bottom, shaft, spring, top; PLA",
+        lambda: build_stack4(STACK4_PLASTIC),
+    ),
+    "stack4-metal": (
+        "the same structure, slightly different sizes; 316L steel",
+        lambda: build_stack4(STACK4_METAL),
+    ),
 }
 """Registry: name -> (description, builder). Add a sample by adding an entry."""
 

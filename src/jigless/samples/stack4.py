@@ -56,7 +56,10 @@ def _turned(profile: list[tuple[float, float]]) -> cq.Solid:
     keeps the material of such solids (it drops it on boolean results).
     """
     wp = cq.Workplane("XZ").polyline(profile).close().revolve(360, (0, 0, 0), (0, 1, 0))
-    return wp.val()
+    solid = wp.val()
+    if not isinstance(solid, cq.Solid):
+        raise TypeError("revolving a closed profile gave no solid")
+    return solid
 
 
 def build_stack4(p: Stack4Params) -> cq.Assembly:
@@ -66,20 +69,54 @@ def build_stack4(p: Stack4Params) -> cq.Assembly:
         raise ValueError("the shaft must end inside the top")
     r_snap = p.shaft_radius - p.interference
     c = p.shaft_chamfer
-    bottom = _turned([(0, 0), (p.bottom_radius, 0), (p.bottom_radius, p.bottom_height),
-                      (r_snap, p.bottom_height), (r_snap, p.bottom_height - p.bottom_hole_depth),
-                      (0, p.bottom_height - p.bottom_hole_depth)])
-    shaft = _turned([(0, 0), (p.shaft_radius - c, 0), (p.shaft_radius, c), (p.shaft_radius, p.shaft_length - c),
-                     (p.shaft_radius - c, p.shaft_length), (0, p.shaft_length)])
+    bottom = _turned(
+        [
+            (0, 0),
+            (p.bottom_radius, 0),
+            (p.bottom_radius, p.bottom_height),
+            (r_snap, p.bottom_height),
+            (r_snap, p.bottom_height - p.bottom_hole_depth),
+            (0, p.bottom_height - p.bottom_hole_depth),
+        ]
+    )
+    shaft = _turned(
+        [
+            (0, 0),
+            (p.shaft_radius - c, 0),
+            (p.shaft_radius, c),
+            (p.shaft_radius, p.shaft_length - c),
+            (p.shaft_radius - c, p.shaft_length),
+            (0, p.shaft_length),
+        ]
+    )
     r_in = p.shaft_radius + p.clearance
-    spring = _turned([(r_in, 0), (p.spring_outer_radius, 0), (p.spring_outer_radius, p.spring_height),
-                      (r_in, p.spring_height)])
-    top = _turned([(0, into_top), (r_snap, into_top), (r_snap, 0), (p.top_radius, 0), (p.top_radius, p.top_height),
-                   (0, p.top_height)])
+    spring = _turned(
+        [
+            (r_in, 0),
+            (p.spring_outer_radius, 0),
+            (p.spring_outer_radius, p.spring_height),
+            (r_in, p.spring_height),
+        ]
+    )
+    top = _turned(
+        [
+            (0, into_top),
+            (r_snap, into_top),
+            (r_snap, 0),
+            (p.top_radius, 0),
+            (p.top_radius, p.top_height),
+            (0, p.top_height),
+        ]
+    )
+
     def mat(part: str) -> cq.Material:
         # OpenCASCADE's STEP writer attaches equal material objects to one part only: make each distinct.
-        return cq.Material(p.material, description=f"{p.material} {part}", density=p.density_kg_m3 / 1000.0,
-                           densityUnit="g/cm^3")
+        return cq.Material(
+            p.material,
+            description=f"{p.material} {part}",
+            density=p.density_kg_m3 / 1000.0,
+            densityUnit="g/cm^3",
+        )
 
     assy = cq.Assembly(name="stack4")
     assy.add(bottom, name="bottom", material=mat("bottom"), loc=cq.Location((0, 0, 0)))

@@ -79,8 +79,9 @@ class Cell:
         self._q = slice(q0, q0 + 6)
         self._dof = world.arm_dofadr.astype(np.int64)
         self._joint_mode = JointMode(self._m, self._act, np.array(c.joint_kp), np.array(c.joint_kd))
-        self._imp = CartesianImpedance(self._m, self._d, world.tcp_site, self._dof, self._act, c.cart_stiffness,
-                                       c.cart_damping_ratio)
+        self._imp = CartesianImpedance(
+            self._m, self._d, world.tcp_site, self._dof, self._act, c.cart_stiffness, c.cart_damping_ratio
+        )
         self._ik = _ik_for(cfg)
         self._tare = np.zeros(6)
         self._renderer: mujoco.Renderer | None = None
@@ -109,7 +110,9 @@ class Cell:
     # ---- sensors --------------------------------------------------------------------------------------
     def _raw_wrench(self) -> NDArray[np.float64]:
         d, w = self._d, self._w
-        return np.concatenate([d.sensordata[w.force_adr:w.force_adr + 3], d.sensordata[w.torque_adr:w.torque_adr + 3]])
+        return np.concatenate(
+            [d.sensordata[w.force_adr : w.force_adr + 3], d.sensordata[w.torque_adr : w.torque_adr + 3]]
+        )
 
     def zero_wrench(self) -> None:
         """Tare the F/T sensor at the current load."""
@@ -181,7 +184,7 @@ class Cell:
         t0 = self.time
         start = self.tool_pose()
         dist = float(np.linalg.norm(pose.p - start.p))
-        n = max(1, int(math.ceil(dist / LINEAR_STEP_M)))
+        n = max(1, math.ceil(dist / LINEAR_STEP_M))
         q = self._d.qpos[self._q].copy()
         wps = [q]
         for k in range(1, n + 1):
@@ -198,9 +201,15 @@ class Cell:
         self._check()
         return MotionResult(ok, self.time - t0)
 
-    def move_compliant(self, pose: Pose, force: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                       speed_mps: float = 0.03, timeout_s: float = 3.0,
-                       stiffness: tuple[float, float] | None = None, stop_tol_m: float = 3e-4) -> MotionResult:
+    def move_compliant(
+        self,
+        pose: Pose,
+        force: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        speed_mps: float = 0.03,
+        timeout_s: float = 3.0,
+        stiffness: tuple[float, float] | None = None,
+        stop_tol_m: float = 3e-4,
+    ) -> MotionResult:
         """Move the TCP towards ``pose`` under Cartesian impedance, pushing with ``force`` [N] (world frame)
         on top; stops when within ``stop_tol_m`` [m] of the goal or after ``timeout_s`` [s]."""
         t0 = self.time
@@ -236,7 +245,7 @@ class Cell:
         t0 = self.time
         d, a = self._d, self._w.grip_act
         start = float(d.qpos[self._w.finger_qadr[0]])
-        n = max(1, int(math.ceil(abs(target - start) / (JAW_SPEED_MPS * self.control_dt))))
+        n = max(1, math.ceil(abs(target - start) / (JAW_SPEED_MPS * self.control_dt)))
         for k in range(1, n + 1):
             d.ctrl[a] = start + (target - start) * k / n
             mujoco.mj_step(self._m, d, self._sub)
@@ -253,7 +262,7 @@ class Cell:
 
     def wait(self, seconds: float) -> None:
         """Hold the current commands for ``seconds`` [s]."""
-        n = max(1, int(round(seconds / self.control_dt)))
+        n = max(1, round(seconds / self.control_dt))
         mujoco.mj_step(self._m, self._d, n * self._sub)
         self._check()
 

@@ -9,12 +9,13 @@ its mesh (never a convex decomposition: coacd closes sub-millimetre clearances).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from jigless.cad.product import Part
+from jigless.cad.product import ConeFeature, CylinderFeature, Part
 
 RING_SEGMENTS = 16
 """Boxes per bore ring [-]."""
@@ -46,12 +47,13 @@ class TurnedModel:
 
 def _radius_at(part: Part, z: float, inward: bool) -> float | None:
     best: float | None = None
+    c: CylinderFeature
     for c in part.cylinders:
         if c.inward != inward:
             continue
         lo, hi = sorted((c.origin[2], c.origin[2] + c.length * c.axis[2]))
         if lo - 1e-9 <= z <= hi + 1e-9:
-            best = c.radius if best is None else (max(best, c.radius) if not inward else max(best, c.radius))
+            best = c.radius if best is None else max(best, c.radius)
     for k in part.cones:
         if k.inward != inward:
             continue
@@ -66,7 +68,7 @@ def _radius_at(part: Part, z: float, inward: bool) -> float | None:
 
 def turned_model(part: Part) -> TurnedModel | None:
     """The band model of ``part`` if it is a turned part with a vertical axis, else None."""
-    feats = [*part.cylinders, *part.cones]
+    feats: list[CylinderFeature | ConeFeature] = [*part.cylinders, *part.cones]
     if not feats or not any(not f.inward for f in part.cylinders):
         return None
     ax0 = np.asarray(feats[0].origin)
@@ -83,7 +85,7 @@ def turned_model(part: Part) -> TurnedModel | None:
     levels = sorted(z for z in zs if part.bbox_min[2] - 1e-9 <= z <= part.bbox_max[2] + 1e-9)
     bands = []
     vol = 0.0
-    for z0, z1 in zip(levels[:-1], levels[1:], strict=True):
+    for z0, z1 in itertools.pairwise(levels):
         if z1 - z0 < MIN_BAND_M:
             continue
         eps = 1e-7
@@ -100,9 +102,9 @@ def turned_model(part: Part) -> TurnedModel | None:
     return TurnedModel((float(ax0[0] - c[0]), float(ax0[1] - c[1])), tuple(bands))
 
 
-def ring_boxes(r_in: float, r_out: float, z0: float, z1: float, n: int = RING_SEGMENTS,
-               closed_outside: bool = True
-               ) -> list[tuple[tuple[float, float, float], tuple[float, float, float], float]]:
+def ring_boxes(
+    r_in: float, r_out: float, z0: float, z1: float, n: int = RING_SEGMENTS, closed_outside: bool = True
+) -> list[tuple[tuple[float, float, float], tuple[float, float, float], float]]:
     """Boxes (half sizes, centre, yaw [rad]) of a bore ring whose free radius is exactly ``r_in``.
 
     Each box's inner face lies at ``r_in``. Any tangential half width >= r_in·tan(π/n) keeps the bore a closed
@@ -186,4 +188,6 @@ def cap_cylinders(cap: Cap, n: int = CAP_FEET) -> list[tuple[float, float, float
     if cap.r0 <= 0:
         return [(0.0, 0.0, zc, cap.r1)]
     rm, rf = 0.5 * (cap.r0 + cap.r1), 0.5 * (cap.r1 - cap.r0)
-    return [(rm * math.cos(2 * math.pi * k / n), rm * math.sin(2 * math.pi * k / n), zc, rf) for k in range(n)]
+    return [
+        (rm * math.cos(2 * math.pi * k / n), rm * math.sin(2 * math.pi * k / n), zc, rf) for k in range(n)
+    ]

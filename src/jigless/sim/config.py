@@ -105,7 +105,9 @@ class CellConfig:
         if r.displacement_m < 0 or r.displacement_m > 0.15:
             raise ConfigError(f"displacement_m must lie in [0, 0.15] m, got {r.displacement_m}")
         if not 20.0 <= self.gripper.grip_force_n <= 235.0:
-            raise ConfigError(f"grip_force_n must lie in the 2F-85's 20–235 N, got {self.gripper.grip_force_n}")
+            raise ConfigError(
+                f"grip_force_n must lie in the 2F-85's 20–235 N, got {self.gripper.grip_force_n}"
+            )
         if self.control.timestep_s <= 0 or self.control.control_substeps < 1:
             raise ConfigError("timestep_s must be > 0 and control_substeps >= 1")
 
@@ -114,8 +116,12 @@ class CellConfig:
 
     @staticmethod
     def from_dict(d: dict[str, Any]) -> CellConfig:
-        sub = {"randomization": RandomizationConfig, "gripper": GripperConfig, "camera": CameraConfig,
-               "control": ControlConfig}
+        sub = {
+            "randomization": RandomizationConfig,
+            "gripper": GripperConfig,
+            "camera": CameraConfig,
+            "control": ControlConfig,
+        }
         kw: dict[str, Any] = {}
         for k, v in d.items():
             if k in sub:

@@ -51,9 +51,17 @@ class CartesianImpedance:
         null_damping: joint damping in the null space [N·m·s/rad].
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, site: int, dof: NDArray[np.int64],
-                 act: slice, stiffness: tuple[float, float], damping_ratio: float = 1.0,
-                 null_damping: float = 2.0) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        site: int,
+        dof: NDArray[np.int64],
+        act: slice,
+        stiffness: tuple[float, float],
+        damping_ratio: float = 1.0,
+        null_damping: float = 2.0,
+    ) -> None:
         self.model, self.data, self.site, self.dof, self.act = model, data, site, dof, act
         self.kp = np.array([stiffness[0]] * 3 + [stiffness[1]] * 3)
         self.kd = 2.0 * damping_ratio * np.sqrt(self.kp) * np.array([3.0, 3.0, 3.0, 0.5, 0.5, 0.5])

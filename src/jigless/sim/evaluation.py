@@ -17,7 +17,7 @@ GRASP_CENTER_TOL_M = 0.002
 GRASP_LIFT_M = 0.02
 """... and the part has been lifted at least this far off the table [m]."""
 PLACE_TOL_XY_M = 0.001
-"""Place & insert succeed when the part sits within this of its CAD pose relative to the base, in x and y [m],"""
+"""Place & insert succeed when the part sits within this of its CAD pose relative to the base, in x, y [m],"""
 PLACE_TOL_Z_M = 0.001
 """within this in z [m],"""
 PLACE_TOL_TILT_DEG = 3.0
@@ -43,8 +43,9 @@ def grasp_success(world: World, part: str, rest_z: float) -> bool:
     return bool(centred and p[2] > rest_z + GRASP_LIFT_M)
 
 
-def step_error(world: World, plan: AssemblyPlan, step: AssemblyStep, area: tuple[float, float]
-               ) -> tuple[float, float, float]:
+def step_error(
+    world: World, plan: AssemblyPlan, step: AssemblyStep, area: tuple[float, float]
+) -> tuple[float, float, float]:
     """(horizontal [m], vertical [m], tilt [deg]) error of the step's part against its CAD pose."""
     p = _pos(world, step.part)
     if step.joint.type == JointType.BASE:

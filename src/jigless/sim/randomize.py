@@ -39,7 +39,7 @@ def displace_part(world: World, part: str, dxy: tuple[float, float]) -> None:
     dof = world.model.jnt_dofadr[world.model.body_jntadr[body]]
     world.data.qpos[adr] += dxy[0]
     world.data.qpos[adr + 1] += dxy[1]
-    world.data.qvel[dof:dof + 6] = 0.0
+    world.data.qvel[dof : dof + 6] = 0.0
     wake(world, body)
     mujoco.mj_forward(world.model, world.data)
 

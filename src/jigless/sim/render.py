@@ -14,8 +14,15 @@ from jigless.sim.randomize import wake
 from jigless.sim.world import World, build_world
 
 
-def render_world(world: World, lookat: tuple[float, float, float], width: int = 640, height: int = 480,
-                 distance: float = 0.35, azimuth: float = 135.0, elevation: float = -30.0) -> bytes:
+def render_world(
+    world: World,
+    lookat: tuple[float, float, float],
+    width: int = 640,
+    height: int = 480,
+    distance: float = 0.35,
+    azimuth: float = 135.0,
+    elevation: float = -30.0,
+) -> bytes:
     """A PNG of the world seen from a free camera around ``lookat`` [m]."""
     import matplotlib
 
@@ -41,8 +48,12 @@ def render_assembled(product: Product, plan: AssemblyPlan, cfg: CellConfig) -> b
         adr = world.part_qadr[step.part]
         off = np.asarray(step.offset_from_base)
         z0 = base.bbox_center[2] - base.bbox_min[2]
-        world.data.qpos[adr:adr + 3] = (cfg.assembly_area[0] + off[0], cfg.assembly_area[1] + off[1], z0 + off[2])
-        world.data.qpos[adr + 3:adr + 7] = (1, 0, 0, 0)
+        world.data.qpos[adr : adr + 3] = (
+            cfg.assembly_area[0] + off[0],
+            cfg.assembly_area[1] + off[1],
+            z0 + off[2],
+        )
+        world.data.qpos[adr + 3 : adr + 7] = (1, 0, 0, 0)
     wake(world, 0)
     mujoco.mj_forward(world.model, world.data)
     top = max(p.bbox_max[2] for p in product.parts) - base.bbox_min[2]

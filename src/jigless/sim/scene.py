@@ -58,7 +58,7 @@ class SceneNames:
 
 
 def snap_lips(plan: AssemblyPlan | None) -> list[SnapLip]:
-    out = []
+    out: list[SnapLip] = []
     if plan is None:
         return out
     for s in plan.steps:
@@ -82,11 +82,25 @@ def _add_part(spec: mujoco.MjSpec, part: Part, pos: tuple[float, float, float], 
     mesh.uservert = (part.mesh.vertices - c).ravel().tolist()
     mesh.userface = part.mesh.faces.ravel().tolist()
     mu = part.material.friction
-    common = {"friction": [mu, 0.005, 0.0001], "solref": list(PART_SOLREF), "solimp": list(PART_SOLIMP),
-              "condim": 3, "mass": 0, "rgba": [0.8, 0.5, 0.2, 0.0], "group": 3}
-    body.add_geom(name=f"{part.name}_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name,
-                  contype=0, conaffinity=0, group=2, mass=0,
-                  rgba=[0.85, 0.55, 0.25, 1] if part.material.density < 3000 else [0.7, 0.72, 0.75, 1])
+    common = {
+        "friction": [mu, 0.005, 0.0001],
+        "solref": list(PART_SOLREF),
+        "solimp": list(PART_SOLIMP),
+        "condim": 3,
+        "mass": 0,
+        "rgba": [0.8, 0.5, 0.2, 0.0],
+        "group": 3,
+    }
+    body.add_geom(
+        name=f"{part.name}_visual",
+        type=mujoco.mjtGeom.mjGEOM_MESH,
+        meshname=mesh.name,
+        contype=0,
+        conaffinity=0,
+        group=2,
+        mass=0,
+        rgba=[0.85, 0.55, 0.25, 1] if part.material.density < 3000 else [0.7, 0.72, 0.75, 1],
+    )
     model = turned_model(part)
     if model is None:
         hull = spec.add_mesh(name=f"{part.name}_hull")
@@ -96,21 +110,36 @@ def _add_part(spec: mujoco.MjSpec, part: Part, pos: tuple[float, float, float], 
         return
     for cap in end_caps(model):
         for x, y, z, r in cap_cylinders(cap):
-            body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, 0.5 * cap.thickness, 0],
-                          pos=[x + model.axis_xy[0], y + model.axis_xy[1], z], **geom_class(Bit.CAP), **common)
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[r, 0.5 * cap.thickness, 0],
+                pos=[x + model.axis_xy[0], y + model.axis_xy[1], z],
+                **geom_class(Bit.CAP),
+                **common,
+            )
     ax, ay = model.axis_xy
     for k, band in enumerate(model.bands):
         z0, z1 = band.z0, band.z1
         lip = next((lp for lp in lips if lp.part == part.name and abs(lp.radius - band.r_in) < 1e-6), None)
         if band.r_in <= 0:
             if abs(band.r_out0 - band.r_out1) < 1e-7:
-                body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[band.r_out0, 0.5 * (z1 - z0), 0],
-                              pos=[ax, ay, 0.5 * (z0 + z1)], **geom_class(Bit.SOLID), **common)
+                body.add_geom(
+                    type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                    size=[band.r_out0, 0.5 * (z1 - z0), 0],
+                    pos=[ax, ay, 0.5 * (z0 + z1)],
+                    **geom_class(Bit.SOLID),
+                    **common,
+                )
             else:
                 fr = spec.add_mesh(name=f"{part.name}_frustum{k}")
                 fr.uservert = frustum_vertices(band.r_out0, band.r_out1, z0, z1).ravel().tolist()
-                body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=fr.name, pos=[ax, ay, 0],
-                              **geom_class(Bit.SOLID), **common)
+                body.add_geom(
+                    type=mujoco.mjtGeom.mjGEOM_MESH,
+                    meshname=fr.name,
+                    pos=[ax, ay, 0],
+                    **geom_class(Bit.SOLID),
+                    **common,
+                )
             continue
         r_out = min(band.r_out0, band.r_out1)
         r_rigid = band.r_in
@@ -118,12 +147,26 @@ def _add_part(spec: mujoco.MjSpec, part: Part, pos: tuple[float, float, float], 
             r_rigid = band.r_in + LIP_THICKNESS_M + LIP_TRAVEL_M
             _add_lip(body, part, lip, band.r_in, z0, z1, (ax, ay), common)
         for half, ctr, yaw in ring_boxes(r_rigid, r_out, z0, z1):
-            body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(half), pos=[ctr[0] + ax, ctr[1] + ay, ctr[2]],
-                          quat=[math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)], **geom_class(Bit.RING), **common)
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=list(half),
+                pos=[ctr[0] + ax, ctr[1] + ay, ctr[2]],
+                quat=[math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)],
+                **geom_class(Bit.RING),
+                **common,
+            )
 
 
-def _add_lip(body: mujoco.MjsBody, part: Part, lip: SnapLip, r_in: float, z0: float, z1: float,
-             axis_xy: tuple[float, float], common: dict[str, object]) -> None:
+def _add_lip(
+    body: mujoco.MjsBody,
+    part: Part,
+    lip: SnapLip,
+    r_in: float,
+    z0: float,
+    z1: float,
+    axis_xy: tuple[float, float],
+    common: dict[str, object],
+) -> None:
     """The flexible lip of a snap-fit bore: preloaded, spring-loaded segments that flex outwards.
 
     Each of the n segments rests against its stop at the bore radius, pressed inwards by a preload F_p
@@ -141,14 +184,24 @@ def _add_lip(body: mujoco.MjsBody, part: Part, lip: SnapLip, r_in: float, z0: fl
     damping = 2 * LIP_DAMPING_RATIO * math.sqrt(LIP_RATE * LIP_ARMATURE)
     geom = {**common, "friction": [mu, 0.005, 0.0001], "priority": 1}
     for idx, (half, ctr, yaw) in enumerate(segments):
-        seg = body.add_body(name=f"{part.name}_lip{idx}", pos=[ctr[0] + axis_xy[0], ctr[1] + axis_xy[1], ctr[2]],
-                            quat=[math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)])
+        seg = body.add_body(
+            name=f"{part.name}_lip{idx}",
+            pos=[ctr[0] + axis_xy[0], ctr[1] + axis_xy[1], ctr[2]],
+            quat=[math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)],
+        )
         seg.explicitinertial = True
         seg.mass = 0.002
         seg.inertia = [1e-8, 1e-8, 1e-8]
-        j = seg.add_joint(name=f"{part.name}_lip{idx}_flex", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0],
-                          range=[0.0, LIP_TRAVEL_M], stiffness=LIP_RATE, springref=-preload / LIP_RATE,
-                          damping=damping, armature=LIP_ARMATURE)
+        j = seg.add_joint(
+            name=f"{part.name}_lip{idx}_flex",
+            type=mujoco.mjtJoint.mjJNT_SLIDE,
+            axis=[1, 0, 0],
+            range=[0.0, LIP_TRAVEL_M],
+            stiffness=LIP_RATE,
+            springref=-preload / LIP_RATE,
+            damping=damping,
+            armature=LIP_ARMATURE,
+        )
         j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         j.solref_limit = [LIP_STOP_TIMECONST, 1.0]
         j.solimp_limit = [0.95, 0.99, 0.0005, 0.5, 2.0]
@@ -159,8 +212,10 @@ def feeder_slots(n: int, cfg: CellConfig) -> list[tuple[float, float]]:
     return [(cfg.feeder_origin[0] + k * cfg.feeder_pitch_m, cfg.feeder_origin[1]) for k in range(n)]
 
 
-def build_spec(product: Product, plan: AssemblyPlan | None, cfg: CellConfig) -> tuple[mujoco.MjSpec, SceneNames]:
-    """The cell as an MjSpec: parts stand upright at feeder slots in plan order (file order without a plan)."""
+def build_spec(
+    product: Product, plan: AssemblyPlan | None, cfg: CellConfig
+) -> tuple[mujoco.MjSpec, SceneNames]:
+    """The cell as an MjSpec: parts stand upright at feeder slots in plan order (file order if no plan)."""
     spec = mujoco.MjSpec()
     spec.modelname = f"jigless_{product.name}"
     spec.compiler.degree = False
@@ -179,16 +234,34 @@ def build_spec(product: Product, plan: AssemblyPlan | None, cfg: CellConfig) -> 
     spec.stat.center = [0.4, 0.0, 0.2]
     wb = spec.worldbody
     wb.add_light(pos=[0.4, 0.0, 1.5], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8])
-    wb.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(TABLE_HALF),
-                pos=[TABLE_CENTER[0], TABLE_CENTER[1], -TABLE_HALF[2]], rgba=[0.45, 0.47, 0.5, 1],
-                friction=[cfg.table_friction, 0.005, 0.0001], **geom_class(Bit.TABLE),
-                solref=list(PART_SOLREF), solimp=list(PART_SOLIMP))
-    wb.add_site(name="assembly_area", pos=[*cfg.assembly_area, 0.0005], size=[0.03, 0.0005, 0],
-                type=mujoco.mjtGeom.mjGEOM_CYLINDER, rgba=[0.2, 0.6, 0.2, 0.4])
+    wb.add_geom(
+        name="table",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=list(TABLE_HALF),
+        pos=[TABLE_CENTER[0], TABLE_CENTER[1], -TABLE_HALF[2]],
+        rgba=[0.45, 0.47, 0.5, 1],
+        friction=[cfg.table_friction, 0.005, 0.0001],
+        **geom_class(Bit.TABLE),
+        solref=list(PART_SOLREF),
+        solimp=list(PART_SOLIMP),
+    )
+    wb.add_site(
+        name="assembly_area",
+        pos=[*cfg.assembly_area, 0.0005],
+        size=[0.03, 0.0005, 0],
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        rgba=[0.2, 0.6, 0.2, 0.4],
+    )
     c = cfg.control
     base = wb.add_body(name="robot_base", pos=[0, 0, 0])
-    base.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.075, 0.01, 0], pos=[0, 0, 0.01],
-                  rgba=[0.3, 0.3, 0.35, 1], contype=0, conaffinity=0)
+    base.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[0.075, 0.01, 0],
+        pos=[0, 0, 0.01],
+        rgba=[0.3, 0.3, 0.35, 1],
+        contype=0,
+        conaffinity=0,
+    )
     arm = add_ur5e(spec, base, c.joint_kp, c.joint_kd)
     # The shoulder stands on the table: the base link's own contact with it is not a collision.
     spec.add_exclude(bodyname1="world", bodyname2=spec.body(f"{arm.joints[0]}_link").name)

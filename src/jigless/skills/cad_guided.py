@@ -70,7 +70,9 @@ class CadPlaceInsert:
         prims = {p.action: p for p in primitives(step, *_steps(step, knowledge))}
         down = tool_down()
         j = step.joint
-        lift_z = max(f.top_z for f in knowledge.parts.values()) - knowledge.parts[knowledge.plan.base].bottom_z
+        lift_z = (
+            max(f.top_z for f in knowledge.parts.values()) - knowledge.parts[knowledge.plan.base].bottom_z
+        )
         info: dict[str, object] = {}
         if j.type == JointType.BASE:
             target = knowledge.assembly_area
@@ -95,8 +97,9 @@ class CadPlaceInsert:
         if j.type == JointType.BASE:
             res = cell.move_linear(seat.translated((0, 0, 0.001)), speed_mps=0.05)
         else:
-            res = cell.move_compliant(seat, force=(0.0, 0.0, -prims[Action.INSERT].force_n), speed_mps=0.03,
-                                      timeout_s=2.0)
+            res = cell.move_compliant(
+                seat, force=(0.0, 0.0, -prims[Action.INSERT].force_n), speed_mps=0.03, timeout_s=2.0
+            )
         reached = abs(cell.tool_pose().position[2] - seat_z) < INSERT_TOL_M
         cell.release()
         cell.move_linear(Pose.from_arrays((target[0], target[1], lift_z + LIFT_M), down), speed_mps=0.25)

@@ -25,8 +25,9 @@ REFINE_STANDOFF_M = 0.13
 """Camera height for the precise, centred look [m]."""
 
 
-def top_centroid(image: DepthImage, top_z: float, near_xy: tuple[float, float], radius_m: float
-                 ) -> tuple[float, float, int] | None:
+def top_centroid(
+    image: DepthImage, top_z: float, near_xy: tuple[float, float], radius_m: float
+) -> tuple[float, float, int] | None:
     """(x, y, n) of the centroid of the top face at height ``top_z`` within ``radius_m`` of ``near_xy``."""
     pts = image.points_world()
     dz = np.abs(pts[:, 2] - top_z)
@@ -47,8 +48,14 @@ def camera_over(cell: Cell, xy: tuple[float, float], height: float) -> Pose:
     return Pose.from_arrays((xy[0] - off[0], xy[1] - off[1], height - off[2]), tool.quat)
 
 
-def locate(cell: Cell, top_z: float, near_xy: tuple[float, float], search_radius_m: float,
-           face_radius_m: float, refine: int = 1) -> tuple[float, float] | None:
+def locate(
+    cell: Cell,
+    top_z: float,
+    near_xy: tuple[float, float],
+    search_radius_m: float,
+    face_radius_m: float,
+    refine: int = 1,
+) -> tuple[float, float] | None:
     """Reach over ``near_xy``, look within ``search_radius_m``, then look again centred over the estimate
     (keeping points within ``face_radius_m`` + 6 mm of it); returns the top face's centre (x, y) [m], or None
     if nothing is at ``top_z`` there."""

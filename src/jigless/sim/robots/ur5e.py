@@ -54,8 +54,13 @@ def _rx(alpha: float) -> list[float]:
     return [math.cos(alpha / 2), math.sin(alpha / 2), 0.0, 0.0]
 
 
-def add_ur5e(spec: mujoco.MjSpec, parent: mujoco.MjsBody, kp: tuple[float, ...], kd: tuple[float, ...],
-             prefix: str = "") -> ArmNames:
+def add_ur5e(
+    spec: mujoco.MjSpec,
+    parent: mujoco.MjsBody,
+    kp: tuple[float, ...],
+    kd: tuple[float, ...],
+    prefix: str = "",
+) -> ArmNames:
     """Add a UR5e under ``parent``; returns the names of its joints, actuators and flange body.
 
     Each joint gets a general actuator that acts as a joint PD (gains kp [N·m/rad], kd [N·m·s/rad]) whose
@@ -70,8 +75,14 @@ def add_ur5e(spec: mujoco.MjSpec, parent: mujoco.MjsBody, kp: tuple[float, ...],
         name = f"{prefix}{JOINT_NAMES[i]}"
         body = body.add_body(name=f"{name}_link", pos=pos, quat=quat)
         body.gravcomp = 1.0
-        jnt = body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
-                             range=list(CELL_RANGES[i]), armature=ARMATURE[i], damping=0.5)
+        jnt = body.add_joint(
+            name=name,
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=[0, 0, 1],
+            range=list(CELL_RANGES[i]),
+            armature=ARMATURE[i],
+            damping=0.5,
+        )
         jnt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         end = np.array([A[i], 0.0, D[i]])
         length = float(np.linalg.norm(end))
@@ -85,11 +96,24 @@ def add_ur5e(spec: mujoco.MjSpec, parent: mujoco.MjsBody, kp: tuple[float, ...],
         i_tr = MASSES[i] * (3 * r * r + ln * ln) / 12.0
         body.inertia = [i_tr, i_tr, i_ax] if D[i] > abs(A[i]) else [i_ax, i_tr, i_tr]
         if length > 1e-6:
-            body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, *end.tolist()], size=[r, 0, 0],
-                          rgba=[0.55, 0.6, 0.65, 1], group=1, mass=0, **geom_class(Bit.ARM))
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=[0, 0, 0, *end.tolist()],
+                size=[r, 0, 0],
+                rgba=[0.55, 0.6, 0.65, 1],
+                group=1,
+                mass=0,
+                **geom_class(Bit.ARM),
+            )
         else:
-            body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], rgba=[0.55, 0.6, 0.65, 1],
-                          group=1, mass=0, **geom_class(Bit.ARM))
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                size=[r, 0, 0],
+                rgba=[0.55, 0.6, 0.65, 1],
+                group=1,
+                mass=0,
+                **geom_class(Bit.ARM),
+            )
         act = spec.add_actuator(name=f"{name}_act", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
@@ -111,6 +135,12 @@ def dh_forward(q: np.ndarray) -> np.ndarray:
     for i in range(6):
         ct, st = math.cos(q[i]), math.sin(q[i])
         ca, sa = math.cos(ALPHA[i]), math.sin(ALPHA[i])
-        t = t @ np.array([[ct, -st * ca, st * sa, A[i] * ct], [st, ct * ca, -ct * sa, A[i] * st],
-                          [0, sa, ca, D[i]], [0, 0, 0, 1]])
+        t = t @ np.array(
+            [
+                [ct, -st * ca, st * sa, A[i] * ct],
+                [st, ct * ca, -ct * sa, A[i] * st],
+                [0, sa, ca, D[i]],
+                [0, 0, 0, 1],
+            ]
+        )
     return t
