@@ -15,7 +15,8 @@ from numpy.typing import NDArray
 
 from jigless.errors import IKError, SimulationError
 from jigless.planning.ik import ArmIK
-from jigless.planning.trajectory import quintic, through
+from jigless.planning.motion import CollisionChecker, transfer_path
+from jigless.planning.trajectory import QUINTIC_PEAK, quintic, through
 from jigless.pose import Pose
 from jigless.sim.config import CellConfig
 from jigless.sim.controllers import CartesianImpedance, JointMode
@@ -83,6 +84,10 @@ class Cell:
             self._m, self._d, world.tcp_site, self._dof, self._act, c.cart_stiffness, c.cart_damping_ratio
         )
         self._ik = _ik_for(cfg)
+        self._checker = CollisionChecker(self._m, self._d, world.arm_qadr)
+        jnt = [self._m.joint(n).id for n in world.names.arm.joints]
+        self._q_low = self._m.jnt_range[jnt, 0].copy()
+        self._q_high = self._m.jnt_range[jnt, 1].copy()
         self._tare = np.zeros(6)
         self._renderer: mujoco.Renderer | None = None
         self._max_force = 0.0
@@ -169,12 +174,22 @@ class Cell:
         return self._ik.solve(pose, self._d.qpos[self._q] if seed is None else seed)
 
     def move_to(self, pose: Pose, speed: float | None = None) -> MotionResult:
-        """Joint-space move to ``pose`` (TCP, world); ``speed`` is the peak joint speed [rad/s]."""
+        """Collision-free joint-space move to ``pose`` (TCP, world); ``speed``: peak joint speed [rad/s].
+
+        Raises:
+            PlanningError: no collision-free path exists.
+        """
         t0 = self.time
         q0 = self._d.qpos[self._q].copy()
         q1 = self.ik(pose, q0)
+        way = transfer_path(self._checker, q0, q1, self._q_low, self._q_high)
+        vmax = speed or self.cfg.control.max_joint_speed
         self._joint_mode.engage()
-        self._run(quintic(q0, q1, speed or self.cfg.control.max_joint_speed, self.control_dt))
+        if len(way) == 2:
+            self._run(quintic(q0, q1, vmax, self.control_dt))
+        else:
+            seg = np.max(np.abs(np.diff(way, axis=0)), axis=1) * QUINTIC_PEAK / vmax
+            self._run(through(way, np.maximum(seg, 0.02), self.control_dt))
         ok = self._settle(q1)
         self._check()
         return MotionResult(ok, self.time - t0)

@@ -1,0 +1,34 @@
+import numpy as np
+
+from jigless.planning.motion import rrt_connect
+from jigless.planning.trajectory import quintic, through
+
+
+def _valid(q):
+    return not (abs(q[0]) < 0.4 and abs(q[1]) < 0.4)  # a box obstacle in the first two joints
+
+
+def test_rrt_connect_goes_around_an_obstacle():
+    q0, q1 = np.full(6, -1.0), np.full(6, 1.0)
+    q0[:2], q1[:2] = (-1.0, 0.0), (1.0, 0.0)
+    path = rrt_connect(_valid, q0, q1, np.full(6, -3.0), np.full(6, 3.0), time_s=2.0)
+    assert np.allclose(path[0], q0) and np.allclose(path[-1], q1)
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        for s in np.linspace(0, 1, 200):
+            assert _valid(a + s * (b - a))
+
+
+def test_quintic_ends_at_rest_on_the_goal():
+    q0, q1 = np.zeros(6), np.linspace(0.1, 0.6, 6)
+    traj = quintic(q0, q1, 1.0, 0.01)
+    assert np.allclose(traj[-1], q1)
+    v = np.diff(traj, axis=0) / 0.01
+    assert np.max(np.abs(v)) <= 1.0 + 1e-6
+    assert np.max(np.abs(v[-1])) < 0.05
+
+
+def test_through_passes_every_waypoint_in_order():
+    way = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    traj = through(way, np.array([1.0, 1.0]), 0.01)
+    assert np.allclose(traj[-1], way[-1])
+    assert np.min(np.linalg.norm(traj - way[1], axis=1)) < 0.02
