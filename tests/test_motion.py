@@ -1,3 +1,5 @@
+import itertools
+
 import numpy as np
 
 from jigless.planning.motion import rrt_connect
@@ -13,7 +15,7 @@ def test_rrt_connect_goes_around_an_obstacle():
     q0[:2], q1[:2] = (-1.0, 0.0), (1.0, 0.0)
     path = rrt_connect(_valid, q0, q1, np.full(6, -3.0), np.full(6, 3.0), time_s=2.0)
     assert np.allclose(path[0], q0) and np.allclose(path[-1], q1)
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for a, b in itertools.pairwise(path):
         for s in np.linspace(0, 1, 200):
             assert _valid(a + s * (b - a))
 
