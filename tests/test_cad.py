@@ -34,8 +34,10 @@ def test_samples_analyse_to_the_seed_plan(sample_dir, name, params):
 
 def _export(assy: cq.Assembly, path, unit: str = "MM", schema: str = "AP214CD") -> None:
     from OCP.Interface import Interface_Static
+    from OCP.STEPControl import STEPControl_Controller
 
-    Interface_Static.SetCVal_s("write.step.schema", schema)
+    STEPControl_Controller.Init_s()  # registers the write.* parameters, else setting them is ignored
+    assert Interface_Static.SetCVal_s("write.step.schema", schema)
     try:
         assy.export(str(path), exportType="STEP", unit=unit)  # model values are in `unit`, and so is the file
     finally:
@@ -102,6 +104,7 @@ def test_inch_ap203_nested_assembly_with_fasteners(tmp_path):
     assy.add(sub2, name="fasteners")
     _export(assy, path, unit="INCH", schema="AP203")
     assert b"INCH" in path.read_bytes().upper()
+    assert b"CONFIG_CONTROL_DESIGN" in path.read_bytes().upper()  # the AP203 schema
     prod = read_step(path)
     assert prod.file_units == "inch"
     assert sorted(prod.names) == ["block", "bolt_a", "bolt_b", "plate"]
@@ -161,3 +164,24 @@ def test_cli_analyze_json(sample_dir):
     assert obj["schema"] == 1 and obj["units"] == "m" and obj["plan_error"] is None
     assert [s["joint"] for s in obj["plan"]["steps"]] == ["base", "snap_fit", "peg_in_hole", "snap_fit"]
     assert {"name", "bbox_min", "bbox_max", "volume", "mass", "center_of_mass"} <= set(obj["parts"][0])
+
+
+def test_ap242_in_mm_and_cli_lists_parts_without_a_plan(tmp_path):
+    import json
+
+    plate = cq.Workplane("XY").box(40, 40, 5, centered=(True, True, False))
+    assy = cq.Assembly(name="two_plates")
+    assy.add(plate, name="left")
+    assy.add(plate, name="right", loc=cq.Location((50, 0, 0)))
+    path = tmp_path / "plates.step"
+    _export(assy, path, schema="AP242DIS")
+    assert b"AP242" in path.read_bytes().upper()
+    prod = read_step(path)
+    assert sorted(prod.names) == ["left", "right"]
+    assert prod.part("right").bbox_min[0] == pytest.approx(0.030, abs=1e-7)
+    r = subprocess.run(
+        [sys.executable, "-m", "jigless.cli", "analyze", str(path), "--json"], capture_output=True, text=True
+    )
+    assert r.returncode == 0
+    obj = json.loads(r.stdout)
+    assert obj["plan"] is None and "right" in obj["plan_error"] and len(obj["parts"]) == 2

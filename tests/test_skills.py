@@ -35,10 +35,17 @@ def test_top_centroid_ignores_other_heights():
 
 
 def test_grasp_height_clears_table_and_obstacles():
-    assert grasp_height(0.0, 0.05) == pytest.approx(0.025)
-    assert grasp_height(0.0, 0.01) == pytest.approx(0.01)  # never above the top
+    from jigless.planning.tasks import MIN_PAD_CONTACT_M, PAD_CLEARANCE_M
+    from jigless.sim.gripper import PAD_HALF
+
+    assert grasp_height(0.0, 0.06) == pytest.approx(0.03)  # mid-height
+    g = grasp_height(0.0, 0.015)  # short: raised so the pads clear the table, still holding 6 mm
+    assert g - PAD_HALF[2] >= PAD_CLEARANCE_M - 1e-12
+    assert g - PAD_HALF[2] <= 0.015 - MIN_PAD_CONTACT_M + 1e-12
     g = grasp_height(0.01, 0.06, obstacle_top_z=0.02)
-    assert g >= 0.02 - 0.01 + 0.018
+    assert g + 0.01 - PAD_HALF[2] >= 0.02 + PAD_CLEARANCE_M - 1e-12
+    with pytest.raises(PlanError):
+        grasp_height(0.0, 0.004)
 
 
 def test_plan_refuses_a_pin_that_enters_from_below(tmp_path):

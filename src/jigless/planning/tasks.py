@@ -11,6 +11,8 @@ from jigless.sim.gripper import PAD_HALF
 
 PAD_CLEARANCE_M = 0.005
 """Lowest gap between the finger pads and the table when grasping [m]."""
+MIN_PAD_CONTACT_M = 0.006
+"""Least height of pad in contact with a grasped part [m]."""
 APPROACH_M = 0.03
 """Height above the seated pose at which the place action ends and insertion starts [m]."""
 LIFT_M = 0.10
@@ -38,14 +40,25 @@ class Primitive:
 
 
 def grasp_height(bottom_z: float, top_z: float, obstacle_top_z: float | None = None) -> float:
-    """TCP height above a part's bottom for grasping [m] (from the CAD part size): the part's mid-height,
-    raised so the pads clear the table and, once seated, ``obstacle_top_z`` — the highest top of the parts
-    below that are as wide as this one (product frame) — and never above the part's top."""
+    """TCP height above a part's bottom for grasping [m], from the CAD part size.
+
+    The part's mid-height, raised so the pads clear the table and, once the part is seated,
+    ``obstacle_top_z`` — the highest top of the parts below that are as wide as this one (product frame) —
+    but never so high that less than :data:`MIN_PAD_CONTACT_M` of the pads holds the part.
+
+    Raises:
+        PlanError: the part is too short to be held clear of the table or the parts below.
+    """
     h = top_z - bottom_z
     low = PAD_HALF[2] + PAD_CLEARANCE_M
     if obstacle_top_z is not None:
         low = max(low, obstacle_top_z - bottom_z + PAD_HALF[2] + PAD_CLEARANCE_M)
-    return min(max(0.5 * h, low), h)
+    high = h + PAD_HALF[2] - MIN_PAD_CONTACT_M
+    if low > high:
+        from jigless.errors import PlanError
+
+        raise PlanError(f"a part {h * 1e3:.1f} mm tall cannot be grasped clear of what lies below it")
+    return min(max(0.5 * h, low), high)
 
 
 def primitives(

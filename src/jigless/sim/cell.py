@@ -24,7 +24,7 @@ from jigless.sim.gripper import TCP_OFFSET_M
 from jigless.sim.sensors import DepthImage, Wrench
 from jigless.sim.world import World, robot_spec
 
-SETTLE_TOL_RAD = 2e-4
+SETTLE_TOL_RAD = 5e-5
 """A move has settled when every joint is within this of its goal [rad] ..."""
 SETTLE_MAX_S = 0.6
 """... or after this long [s]."""
