@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import os
 from collections.abc import Callable
 from functools import lru_cache
 from pathlib import Path
@@ -42,11 +44,20 @@ def export_sample(name: str, out: str | Path) -> Path:
     return out
 
 
+def _fingerprint() -> str:
+    """Changes whenever the sample builders change, so a cached export is never stale."""
+    src = b"".join(p.read_bytes() for p in sorted(Path(__file__).parent.glob("*.py")))
+    return hashlib.sha1(src).hexdigest()[:10]
+
+
 @lru_cache(maxsize=8)
 def sample_path(name: str, cache_dir: str | None = None) -> Path:
-    """The STEP file of sample ``name``, exported once into a cache directory."""
-    base = Path(cache_dir) if cache_dir else Path.home() / ".cache" / "jigless" / "samples"
-    out = base / f"{name}.step"
+    """The STEP file of sample ``name``, exported once into a cache directory ($XDG_CACHE_HOME/jigless)."""
+    if name not in SAMPLES:
+        raise UnknownNameError("sample", name, list(SAMPLES))
+    root = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    base = Path(cache_dir) if cache_dir else Path(root) / "jigless" / "samples"
+    out = base / f"{name}-{_fingerprint()}.step"
     if not out.exists():
         export_sample(name, out)
     return out
