@@ -146,7 +146,7 @@ def assemble(
     from jigless.cad.plan import AssemblyPlan
     from jigless.report.html import write_report
     from jigless.runs.campaign import append_jsonl, run_campaign, summarize, write_json
-    from jigless.runs.trial import TrialConfig, load
+    from jigless.runs.trial import TrialConfig
     from jigless.sim.config import CellConfig, RandomizationConfig
     from jigless.sim.render import render_assembled
     from jigless.skills.registry import skill_set
@@ -184,7 +184,6 @@ def assemble(
             append_jsonl(trials_path, r.to_dict())
             bar.update(task, advance=1, ok=sum(x.completed for x in results))
     wall = time.perf_counter() - t0
-    load(path)
     joints = [(s.part, s.joint.receiving) for s in plan.steps]
     summary = summarize(results, [s.part for s in plan.steps], joints)
     write_json(run_dir / "summary.json", summary)

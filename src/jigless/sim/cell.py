@@ -90,7 +90,6 @@ class Cell:
         self._q_high = self._m.jnt_range[jnt, 1].copy()
         self._tare = np.zeros(6)
         self._renderer: mujoco.Renderer | None = None
-        self._max_force = 0.0
 
     # ---- time and state -------------------------------------------------------------------------------
     @property

@@ -13,12 +13,11 @@ from jigless.sim.world import World
 
 def jitter_feeders(world: World, rc: RandomizationConfig, rng: np.random.Generator) -> None:
     """Offset each part from its feeder slot by up to ``feeder_jitter_m``, uniformly in a disc."""
-    for part, adr in world.part_qadr.items():
+    for adr in world.part_qadr.values():
         r = rc.feeder_jitter_m * math.sqrt(rng.uniform())
         a = rng.uniform(0, 2 * math.pi)
         world.data.qpos[adr] += r * math.cos(a)
         world.data.qpos[adr + 1] += r * math.sin(a)
-        del part
     mujoco.mj_forward(world.model, world.data)
 
 

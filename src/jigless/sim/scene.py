@@ -69,7 +69,17 @@ def snap_lips(plan: AssemblyPlan | None) -> list[SnapLip]:
     return out
 
 
-def _add_part(spec: mujoco.MjSpec, part: Part, pos: tuple[float, float, float], lips: list[SnapLip]) -> None:
+PART_COLORS = ((0.85, 0.55, 0.25), (0.3, 0.55, 0.85), (0.45, 0.75, 0.35), (0.8, 0.35, 0.45), (0.65, 0.5, 0.8))
+"""Visual colours of the parts, in plan order (metals are drawn lighter)."""
+
+
+def _add_part(
+    spec: mujoco.MjSpec,
+    part: Part,
+    pos: tuple[float, float, float],
+    lips: list[SnapLip],
+    color: tuple[float, float, float],
+) -> None:
     c = part.bbox_center
     body = spec.worldbody.add_body(name=part.name, pos=list(pos))
     body.add_freejoint(name=f"{part.name}_free")
@@ -99,7 +109,7 @@ def _add_part(spec: mujoco.MjSpec, part: Part, pos: tuple[float, float, float], 
         conaffinity=0,
         group=2,
         mass=0,
-        rgba=[0.85, 0.55, 0.25, 1] if part.material.density < 3000 else [0.7, 0.72, 0.75, 1],
+        rgba=[*color, 1.0] if part.material.density < 3000 else [0.45 + 0.45 * c for c in color] + [1.0],
     )
     model = turned_model(part)
     if model is None:
@@ -270,8 +280,8 @@ def build_spec(
     order = [s.part for s in plan.steps] if plan is not None else [p.name for p in product.parts]
     slots = feeder_slots(len(order), cfg)
     lips = snap_lips(plan)
-    for name, (x, y) in zip(order, slots, strict=True):
+    for k, (name, (x, y)) in enumerate(zip(order, slots, strict=True)):
         part = product.part(name)
         z = part.bbox_center[2] - part.bbox_min[2] + 1e-4
-        _add_part(spec, part, (x, y, z), lips)
+        _add_part(spec, part, (x, y, z), lips, PART_COLORS[k % len(PART_COLORS)])
     return spec, SceneNames(arm, grip, tuple(order), tuple(slots))

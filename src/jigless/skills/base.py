@@ -47,8 +47,7 @@ class Memory:
     """What a skill sequence learns during one trial (its own estimates, never ground truth)."""
 
     base_xy: tuple[float, float] | None = None
-    grasp_height: dict[str, float] = field(default_factory=dict)
-    """TCP height above the held part's bottom [m] at grasp."""
+    """Where this trial's skills left the base (x, y) [m]; the search for it starts there."""
 
 
 @dataclass(frozen=True)

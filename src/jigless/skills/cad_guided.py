@@ -53,7 +53,6 @@ class CadGrasp:
         cell.grip()
         width = cell.gripper_width()
         cell.move_linear(Pose.from_arrays((xy[0], xy[1], facts.height + LIFT_M), down), speed_mps=0.25)
-        memory.grasp_height[step.part] = g
         ok = abs(width - 2 * facts.outer_radius) < GRASP_WIDTH_TOL_M
         return SkillResult(ok, cell.time - t0, {"located_xy": xy, "jaw_width_m": width})
 
@@ -82,7 +81,7 @@ class CadPlaceInsert:
             near = memory.base_xy or knowledge.assembly_area
             # carry the part high while the camera looks, so it never hides the target
             cell.move_linear(Pose.from_arrays((*cell.tool_pose().position[:2], lift_z + LIFT_M), down), 0.25)
-            found = locate(cell, recv.top_z - base.bottom_z, near, 0.085, recv.outer_radius)
+            found = locate(cell, recv.top_z - base.bottom_z, near, AREA_SEARCH_M, recv.outer_radius)
             if found is None:
                 return SkillResult(False, cell.time - t0, {"reason": f"{recv.name} not found"})
             # CAD offset from the receiving part's top-face centre to the moving part's axis
