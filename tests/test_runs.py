@@ -58,3 +58,15 @@ def test_unknown_sample_lists_valid_names(tmp_path):
     )
     assert r.returncode == 1
     assert "stack4-metal" in r.stderr and "stack4-plastic" in r.stderr
+
+
+def test_usage_errors_are_one_line(tmp_path):
+    for args in (
+        ["assemble", "--trials", "0"],
+        ["frobnicate"],
+        ["analyze"],
+        ["assemble", "--displaced-fraction", "1.5", "--trials", "1"],
+    ):
+        r = subprocess.run([sys.executable, "-m", "jigless.cli", *args], capture_output=True, text=True)
+        assert r.returncode != 0, args
+        assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith("error:"), (args, r.stderr)

@@ -8,7 +8,7 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, NoReturn
 
 import typer
 from rich.console import Console
@@ -268,7 +268,7 @@ def bench_sim_speed(
     out.print(t)
 
 
-def _fail(message: str) -> None:
+def _fail(message: str) -> NoReturn:
     """One line on stderr (never wrapped), exit status 1."""
     sys.stderr.write("error: " + " ".join(message.split()) + "\n")
     sys.exit(1)
@@ -289,14 +289,19 @@ def main() -> None:
     except (typer.Exit, SystemExit) as e:
         code = getattr(e, "exit_code", getattr(e, "code", 0))
         sys.exit(code)
-    except Exception as e:  # click usage errors and the like
-        import click
-
-        if isinstance(e, click.exceptions.ClickException):
-            e.show()
-            sys.exit(e.exit_code)
-        if isinstance(e, click.exceptions.Abort):
-            err.print("aborted")
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
+        sys.exit(130)
+    except Exception as e:
+        # command-line usage errors (typer's click exceptions carry format_message and exit_code)
+        fmt = getattr(e, "format_message", None)
+        if callable(fmt) and isinstance(getattr(e, "exit_code", None), int) and not _STATE["debug"]:
+            msg = " ".join(str(fmt()).split())
+            if msg:  # (no arguments at all: the help was shown, nothing more to say)
+                sys.stderr.write(f"error: {msg}\n")
+            sys.exit(e.exit_code)  # type: ignore[attr-defined]
+        if type(e).__name__ == "Abort":
+            sys.stderr.write("aborted\n")
             sys.exit(130)
         raise
 
