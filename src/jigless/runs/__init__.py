@@ -1,0 +1,1 @@
+"""jigless.runs."""

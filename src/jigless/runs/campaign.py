@@ -1,0 +1,87 @@
+"""Campaigns of trials: a local process pool, results in trial order whatever the number of workers."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jigless.runs.trial import TrialConfig, TrialResult, run_trial
+
+SEED_STRIDE = 1_000_003
+"""Trial i of a campaign with seed s runs with seed s·SEED_STRIDE + i."""
+
+
+def trial_seed(seed: int, index: int) -> int:
+    return seed * SEED_STRIDE + index
+
+
+def _one(args: tuple[TrialConfig, int, int]) -> TrialResult:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    cfg, seed, index = args
+    return run_trial(cfg, seed, index)
+
+
+def run_campaign(cfg: TrialConfig, trials: int, seed: int, workers: int = 1) -> Iterator[TrialResult]:
+    """Yield the results of ``trials`` trials in index order; ``workers`` processes (spawned, one core each)."""
+    jobs = [(cfg, trial_seed(seed, i), i) for i in range(trials)]
+    if workers <= 1:
+        for j in jobs:
+            yield _one(j)
+        return
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        yield from pool.map(_one, jobs)
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Figures in the layout of seed 000 Table II (rates in [0, 1])."""
+
+    data: dict[str, Any]
+
+
+def summarize(results: list[TrialResult], plan_parts: list[str], joints: list[tuple[str, str | None]]
+              ) -> dict[str, Any]:
+    """Grasp success per part, place & insert success per joint, completion, mean cycle time [s].
+
+    A step that was never reached (an earlier step failed) counts as a failure of that step.
+    """
+    n = len(results)
+    grasp = {p: 0 for p in plan_parts}
+    place = {p: 0 for p in plan_parts}
+    for r in results:
+        for o in r.steps:
+            grasp[o.part] += int(o.grasp_success)
+            place[o.part] += int(o.place_success)
+    cycle = [r.cycle_time_s for r in results if r.completed]
+    return {
+        "trials": n,
+        "completion_rate": sum(r.completed for r in results) / n if n else 0.0,
+        "grasp_rate": {p: grasp[p] / n for p in plan_parts},
+        "place_insert_rate": {(f"{recv}-{p}" if recv else p): place[p] / n for p, recv in joints},
+        "mean_cycle_time_s": float(np.mean(cycle)) if cycle else None,
+        "errors": sum(r.error is not None for r in results),
+    }
+
+
+def write_json(path: Path, obj: Any) -> None:
+    """Write JSON atomically (write a temporary file, then rename): an interrupted run loses nothing."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=2, sort_keys=True))
+    tmp.replace(path)
+
+
+def append_jsonl(path: Path, obj: Any, flush: Callable[[], None] | None = None) -> None:
+    with path.open("a") as f:
+        f.write(json.dumps(obj, sort_keys=True) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+    if flush:
+        flush()

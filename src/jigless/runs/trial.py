@@ -1,0 +1,139 @@
+"""One trial: a pure function of (product file, configuration, seed). Same inputs, same result, anywhere."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from jigless.cad.analyze import analyze
+from jigless.cad.plan import AssemblyPlan, JointType
+from jigless.cad.product import Product
+from jigless.cad.step import read_step
+from jigless.errors import JiglessError
+from jigless.sim.cell import Cell
+from jigless.sim.collision import turned_model
+from jigless.sim.config import CellConfig
+from jigless.sim.evaluation import assembled, grasp_success, place_success, step_error
+from jigless.sim.randomize import displace_part, draw_displacement, jitter_feeders
+from jigless.sim.world import World, build_world
+from jigless.skills.base import Knowledge, Memory, PartFacts
+from jigless.skills.registry import skill_set
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """Everything a trial depends on besides its seed."""
+
+    product_path: str
+    cell: CellConfig = field(default_factory=CellConfig)
+    skills: str = "baseline"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"product_path": self.product_path, "cell": self.cell.to_dict(), "skills": self.skills}
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    part: str
+    joint: str
+    mates_with: str | None
+    grasp_claimed: bool
+    grasp_success: bool
+    place_claimed: bool
+    place_success: bool
+    error_xy_m: float
+    error_z_m: float
+    tilt_deg: float
+    duration_s: float
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """Per-step outcomes, completion and simulated cycle time of one trial."""
+
+    index: int
+    seed: int
+    displacement_m: tuple[float, float]
+    steps: tuple[StepOutcome, ...]
+    completed: bool
+    cycle_time_s: float
+    error: str | None = None
+    wall_s: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@lru_cache(maxsize=4)
+def load(product_path: str) -> tuple[Product, AssemblyPlan]:
+    """The product and its plan, read once per process."""
+    product = read_step(product_path)
+    return product, analyze(product)
+
+
+def knowledge_for(product: Product, plan: AssemblyPlan, world: World, cfg: CellConfig) -> Knowledge:
+    """What the skills may know: CAD facts per part, the plan, and the cell layout."""
+    facts = {}
+    for p in product.parts:
+        tm = turned_model(p)
+        radius = tm.bands[-1].r_out0 if tm else 0.5 * float(min(p.size[0], p.size[1]))
+        axis = tm.axis_xy if tm else (0.0, 0.0)
+        facts[p.name] = PartFacts(p.name, p.bbox_min[2], p.bbox_max[2], float(radius), axis)
+    feeders = dict(zip(world.names.parts, world.names.feeder_slots, strict=True))
+    return Knowledge(plan, facts, feeders, cfg.assembly_area)
+
+
+def run_trial(config: TrialConfig, seed: int, index: int = 0) -> TrialResult:
+    """Run one assembly trial; never raises for a failed assembly (the result says what failed)."""
+    t_wall = time.perf_counter()
+    product, plan = load(config.product_path)
+    rng = np.random.default_rng(seed)
+    cfg = config.cell
+    world = build_world(product, plan, cfg)
+    jitter_feeders(world, cfg.randomization, rng)
+    displacement = draw_displacement(cfg.randomization, rng)
+    cell = Cell(world, cfg)
+    cell.wait(0.2)
+    knowledge = knowledge_for(product, plan, world, cfg)
+    memory = Memory()
+    grasp, place = skill_set(config.skills)
+    outcomes: list[StepOutcome] = []
+    error = None
+    try:
+        for step in plan.steps:
+            rest_z = float(world.data.xpos[world.part_body[step.part]][2])  # oracle-ok: evaluator input
+            t0 = cell.time
+            g = grasp.run(cell, step, knowledge, memory)
+            g_ok = grasp_success(world, step.part, rest_z)
+            p = place.run(cell, step, knowledge, memory) if g.success_claimed else None
+            p_ok = p is not None and place_success(world, plan, step, cfg.assembly_area)
+            exy, ez, tilt = step_error(world, plan, step, cfg.assembly_area)
+            outcomes.append(StepOutcome(step.part, str(step.joint.type), step.joint.receiving, g.success_claimed,
+                                        g_ok, bool(p and p.success_claimed), p_ok, exy, ez, tilt,
+                                        cell.time - t0))
+            if not p_ok:
+                break
+            if step.joint.type == JointType.BASE and displacement != (0.0, 0.0):
+                displace_part(world, step.part, displacement)
+    except JiglessError as e:
+        error = str(e)
+        log.debug("trial %d failed: %s", index, e)
+    completed = len(outcomes) == len(plan.steps) and all(o.place_success for o in outcomes) and assembled(
+        world, plan)
+    cell.close()
+    return TrialResult(index, seed, (round(displacement[0], 6), round(displacement[1], 6)), tuple(outcomes),
+                       bool(completed), round(cell.time, 6), error, round(time.perf_counter() - t_wall, 3))
+
+
+def displacement_norm(r: TrialResult) -> float:
+    return math.hypot(*r.displacement_m)
+
+
