@@ -30,7 +30,7 @@ def _one(args: tuple[TrialConfig, int, int]) -> TrialResult:
 
 
 def run_campaign(cfg: TrialConfig, trials: int, seed: int, workers: int = 1) -> Iterator[TrialResult]:
-    """Yield the results of ``trials`` trials in index order; ``workers`` processes (spawned, one core each)."""
+    """Yield the results of ``trials`` trials in index order, run in ``workers`` spawned processes."""
     jobs = [(cfg, trial_seed(seed, i), i) for i in range(trials)]
     if workers <= 1:
         for j in jobs:
@@ -47,8 +47,9 @@ class Summary:
     data: dict[str, Any]
 
 
-def summarize(results: list[TrialResult], plan_parts: list[str], joints: list[tuple[str, str | None]]
-              ) -> dict[str, Any]:
+def summarize(
+    results: list[TrialResult], plan_parts: list[str], joints: list[tuple[str, str | None]]
+) -> dict[str, Any]:
     """Grasp success per part, place & insert success per joint, completion, mean cycle time [s].
 
     A step that was never reached (an earlier step failed) counts as a failure of that step.

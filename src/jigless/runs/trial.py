@@ -116,9 +116,21 @@ def run_trial(config: TrialConfig, seed: int, index: int = 0) -> TrialResult:
             p = place.run(cell, step, knowledge, memory) if g.success_claimed else None
             p_ok = p is not None and place_success(world, plan, step, cfg.assembly_area)
             exy, ez, tilt = step_error(world, plan, step, cfg.assembly_area)
-            outcomes.append(StepOutcome(step.part, str(step.joint.type), step.joint.receiving, g.success_claimed,
-                                        g_ok, bool(p and p.success_claimed), p_ok, exy, ez, tilt,
-                                        cell.time - t0))
+            outcomes.append(
+                StepOutcome(
+                    step.part,
+                    str(step.joint.type),
+                    step.joint.receiving,
+                    g.success_claimed,
+                    g_ok,
+                    bool(p and p.success_claimed),
+                    p_ok,
+                    exy,
+                    ez,
+                    tilt,
+                    cell.time - t0,
+                )
+            )
             if not p_ok:
                 break
             if step.joint.type == JointType.BASE and displacement != (0.0, 0.0):
@@ -126,14 +138,21 @@ def run_trial(config: TrialConfig, seed: int, index: int = 0) -> TrialResult:
     except JiglessError as e:
         error = str(e)
         log.debug("trial %d failed: %s", index, e)
-    completed = len(outcomes) == len(plan.steps) and all(o.place_success for o in outcomes) and assembled(
-        world, plan)
+    completed = (
+        len(outcomes) == len(plan.steps) and all(o.place_success for o in outcomes) and assembled(world, plan)
+    )
     cell.close()
-    return TrialResult(index, seed, (round(displacement[0], 6), round(displacement[1], 6)), tuple(outcomes),
-                       bool(completed), round(cell.time, 6), error, round(time.perf_counter() - t_wall, 3))
+    return TrialResult(
+        index,
+        seed,
+        (round(displacement[0], 6), round(displacement[1], 6)),
+        tuple(outcomes),
+        bool(completed),
+        round(cell.time, 6),
+        error,
+        round(time.perf_counter() - t_wall, 3),
+    )
 
 
 def displacement_norm(r: TrialResult) -> float:
     return math.hypot(*r.displacement_m)
-
-
