@@ -123,3 +123,22 @@ def test_wrench_reads_a_held_load(plastic):
     cell.wait(0.3)
     cell.zero_wrench()
     assert np.allclose(cell.wrench().force, 0, atol=1e-6)
+
+
+def test_ray_cast_depth_matches_the_rendered_one(plastic):
+    from jigless.skills.localize import camera_over
+
+    product, plan = plastic
+    cfg = CellConfig()
+    cell = Cell(build_world(product, plan, cfg), cfg)
+    cell.move_to(camera_over(cell, cfg.feeder_origin, 0.15))
+    try:
+        rendered = cell.capture_depth().depth
+    except Exception as e:  # pragma: no cover - machines without OpenGL
+        pytest.skip(f"no OpenGL: {e}")
+    if cell._raycast:
+        pytest.skip("no OpenGL context: the Cell already ray-casts")
+    cell._raycast = True
+    cast = cell.capture_depth().depth
+    assert np.max(np.abs(rendered - cast)) < 1e-4
+    assert (rendered < 0.2).mean() > 0.05  # the part is in view

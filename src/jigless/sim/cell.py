@@ -6,7 +6,9 @@ the joint states (and the poses the robot's own kinematics give); they never rea
 
 from __future__ import annotations
 
+import logging
 import math
+import os
 from dataclasses import dataclass
 
 import mujoco
@@ -24,6 +26,10 @@ from jigless.sim.gripper import TCP_OFFSET_M
 from jigless.sim.sensors import DepthImage, Wrench
 from jigless.sim.world import World, robot_spec
 
+log = logging.getLogger(__name__)
+
+RAY_CUTOFF_M = 2.0
+"""Depth reported where a ray-cast pixel hits nothing [m]."""
 SETTLE_TOL_RAD = 5e-5
 """A move has settled when every joint is within this of its goal [rad] ..."""
 SETTLE_MAX_S = 0.6
@@ -90,6 +96,8 @@ class Cell:
         self._q_high = self._m.jnt_range[jnt, 1].copy()
         self._tare = np.zeros(6)
         self._renderer: mujoco.Renderer | None = None
+        self._raycast = os.environ.get("JIGLESS_DEPTH", "").lower() == "raycast"
+        self._rays: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
 
     # ---- time and state -------------------------------------------------------------------------------
     @property
@@ -128,18 +136,45 @@ class Cell:
         return Wrench((float(r[0]), float(r[1]), float(r[2])), (float(r[3]), float(r[4]), float(r[5])))
 
     def capture_depth(self) -> DepthImage:
-        """Render the wrist camera's depth image."""
+        """The wrist camera's depth image: rendered (OpenGL, e.g. ``MUJOCO_GL=egl``), or ray-cast with
+        ``mj_multiRay`` where no OpenGL context can be made (or ``JIGLESS_DEPTH=raycast``)."""
         cam = self.cfg.camera
-        if self._renderer is None:
-            self._renderer = mujoco.Renderer(self._m, cam.height_px, cam.width_px)
-            self._renderer.enable_depth_rendering()
         mujoco.mj_forward(self._m, self._d)
-        self._renderer.update_scene(self._d, camera=self._w.cam_id)
-        depth = self._renderer.render().astype(np.float32)
         f = 0.5 * cam.height_px / math.tan(math.radians(cam.fovy_deg) / 2)
         cid = self._w.cam_id
         pose = Pose.from_arrays(self._d.cam_xpos[cid], _mat2quat(self._d.cam_xmat[cid]))
+        if self._renderer is None and not self._raycast:
+            try:
+                self._renderer = mujoco.Renderer(self._m, cam.height_px, cam.width_px)
+                self._renderer.enable_depth_rendering()
+            except Exception as e:  # no OpenGL here: fall back to ray casting, once, with a note
+                log.warning("no OpenGL context (%s); depth images are ray-cast", e)
+                self._raycast = True
+        if self._raycast:
+            depth = self._raycast_depth(f, pose)
+        else:
+            assert self._renderer is not None
+            self._renderer.update_scene(self._d, camera=cid)
+            depth = self._renderer.render().astype(np.float32)
         return DepthImage(depth, f, f, cam.width_px / 2, cam.height_px / 2, pose)
+
+    def _raycast_depth(self, f: float, pose: Pose) -> NDArray[np.float32]:
+        cam = self.cfg.camera
+        if self._rays is None:
+            u, v = np.meshgrid(np.arange(cam.width_px) + 0.5, np.arange(cam.height_px) + 0.5)
+            d = np.stack([(u - cam.width_px / 2) / f, -(v - cam.height_px / 2) / f, -np.ones_like(u)], -1)
+            norm = np.linalg.norm(d, axis=-1)
+            self._rays = ((d / norm[..., None]).reshape(-1, 3), 1.0 / norm.ravel())
+        dirs, to_depth = self._rays
+        n = dirs.shape[0]
+        vec = (dirs @ pose.rotation.T).ravel()
+        geomid = np.zeros(n, dtype=np.int32)
+        dist = np.zeros(n)
+        group = np.array([1, 1, 1, 0, 0, 0], dtype=np.uint8)  # what the camera sees: not collision-only geoms
+        m, d = self._m, self._d
+        mujoco.mj_multiRay(m, d, pose.p, vec, group, True, -1, geomid, dist, None, n, RAY_CUTOFF_M)
+        depth = np.where(geomid >= 0, dist * to_depth, RAY_CUTOFF_M)
+        return depth.reshape(cam.height_px, cam.width_px).astype(np.float32)
 
     def camera_in_tool(self) -> Pose:
         """The camera's fixed mounting pose in the tool (TCP) frame (hand–eye calibration)."""
