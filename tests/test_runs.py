@@ -70,3 +70,19 @@ def test_usage_errors_are_one_line(tmp_path):
         r = subprocess.run([sys.executable, "-m", "jigless.cli", *args], capture_output=True, text=True)
         assert r.returncode != 0, args
         assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith("error:"), (args, r.stderr)
+
+
+@pytest.mark.slow
+def test_report_summarises_an_interrupted_run(sample_dir, tmp_path):
+    out = tmp_path / "run"
+    _assemble(sample_dir, out, 1, trials=1)
+    (out / "summary.json").unlink()
+    (out / "report.html").unlink()
+    with (out / "trials.jsonl").open("a") as f:
+        f.write('{"index": 1, "seed"')  # the line a kill cut short
+    r = subprocess.run(
+        [sys.executable, "-m", "jigless.cli", "report", str(out)], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["trials"] == 1 and (out / "report.html").exists()

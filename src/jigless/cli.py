@@ -215,13 +215,17 @@ def _print_summary(summary: dict[str, Any], name: str) -> None:
 
 @app.command()
 def report(run_dir: Path) -> None:
-    """(Re)write RUN_DIR/report.html from a run directory."""
+    """(Re)write RUN_DIR/report.html; an interrupted run gets its summary.json from the trials it finished."""
     from jigless.errors import ConfigError
     from jigless.report.html import write_report
+    from jigless.runs.campaign import summary_from_run_dir, write_json
 
-    for f in ("summary.json", "trials.jsonl", "config.json"):
+    for f in ("trials.jsonl", "config.json"):
         if not (run_dir / f).exists():
             raise ConfigError(f"{run_dir}: not a run directory (no {f})")
+    if not (run_dir / "summary.json").exists():
+        write_json(run_dir / "summary.json", summary_from_run_dir(run_dir))
+        out.print(f"summarised the {run_dir.name} trials that finished")
     out.print(f"wrote {write_report(run_dir)}")
 
 

@@ -86,3 +86,27 @@ def append_jsonl(path: Path, obj: Any, flush: Callable[[], None] | None = None) 
         os.fsync(f.fileno())
     if flush:
         flush()
+
+
+def summary_from_run_dir(run_dir: Path) -> dict[str, Any]:
+    """The summary of the trials recorded in ``run_dir/trials.jsonl`` (e.g. of an interrupted run)."""
+    from jigless.errors import ConfigError
+    from jigless.runs.trial import StepOutcome, load
+
+    config = json.loads((run_dir / "config.json").read_text())
+    _, plan = load(config["product_path"])
+    results = []
+    for line in (run_dir / "trials.jsonl").read_text().splitlines():
+        if not line.strip():
+            continue
+        try:
+            t = json.loads(line)
+        except json.JSONDecodeError:  # a line cut short by the interruption
+            continue
+        steps = tuple(StepOutcome(**o) for o in t.pop("steps"))
+        t["displacement_m"] = tuple(t["displacement_m"])
+        results.append(TrialResult(steps=steps, **t))
+    if not results:
+        raise ConfigError(f"{run_dir}: no finished trial to summarise")
+    joints = [(s.part, s.joint.receiving) for s in plan.steps]
+    return summarize(results, [s.part for s in plan.steps], joints)

@@ -57,7 +57,7 @@ def sample_path(name: str, cache_dir: str | None = None) -> Path:
         raise UnknownNameError("sample", name, list(SAMPLES))
     root = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     base = Path(cache_dir) if cache_dir else Path(root) / "jigless" / "samples"
-    out = base / f"{name}-{_fingerprint()}.step"
+    out = base / _fingerprint() / f"{name}.step"
     if not out.exists():
         export_sample(name, out)
     return out
