@@ -56,9 +56,9 @@ def plots(trials: list[dict[str, Any]], summary: dict[str, Any]) -> list[tuple[s
 def write_report(run_dir: Path, image_png: bytes | None = None) -> Path:
     """Write ``run_dir/report.html`` from its summary.json, trials.jsonl and config.json."""
     summary = json.loads((run_dir / "summary.json").read_text())
-    trials = [
-        json.loads(line) for line in (run_dir / "trials.jsonl").read_text().splitlines() if line.strip()
-    ]
+    from jigless.runs.campaign import read_trials
+
+    trials = read_trials(run_dir / "trials.jsonl")
     config = json.loads((run_dir / "config.json").read_text())
     img_path = run_dir / "assembled.png"
     if image_png is None and img_path.exists():

@@ -96,13 +96,7 @@ def summary_from_run_dir(run_dir: Path) -> dict[str, Any]:
     config = json.loads((run_dir / "config.json").read_text())
     _, plan = load(config["product_path"])
     results = []
-    for line in (run_dir / "trials.jsonl").read_text().splitlines():
-        if not line.strip():
-            continue
-        try:
-            t = json.loads(line)
-        except json.JSONDecodeError:  # a line cut short by the interruption
-            continue
+    for t in read_trials(run_dir / "trials.jsonl"):
         steps = tuple(StepOutcome(**o) for o in t.pop("steps"))
         t["displacement_m"] = tuple(t["displacement_m"])
         results.append(TrialResult(steps=steps, **t))
@@ -110,3 +104,16 @@ def summary_from_run_dir(run_dir: Path) -> dict[str, Any]:
         raise ConfigError(f"{run_dir}: no finished trial to summarise")
     joints = [(s.part, s.joint.receiving) for s in plan.steps]
     return summarize(results, [s.part for s in plan.steps], joints)
+
+
+def read_trials(path: Path) -> list[dict[str, Any]]:
+    """The trial records of a ``trials.jsonl``, skipping a last line that an interruption cut short."""
+    out = []
+    for line in path.read_text().splitlines():
+        if not line.strip():
+            continue
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return out
