@@ -267,21 +267,29 @@ class Cell:
         k = stiffness or self.cfg.control.cart_stiffness
         imp.set_stiffness(k[0], k[1])
         imp.engage()
-        ff = np.array([*force, 0.0, 0.0, 0.0])
-        dist = float(np.linalg.norm(pose.p - start.p))
-        ramp_s = max(dist / speed_mps, 0.05)
-        m, d, sub = self._m, self._d, self._sub
+        goal = pose.p
+        dist = float(np.linalg.norm(goal - start.p))
+        n_ramp = max(1, math.ceil(max(dist / speed_mps, 0.05) / self.control_dt))
+        n_total = n_ramp + math.ceil(timeout_s / self.control_dt)
+        # the whole reference, precomputed: the loop below only copies rows (no allocation per step)
+        s = np.minimum(1.0, np.arange(1, n_total + 1) / n_ramp)
+        targets = start.p + s[:, None] * (goal - start.p)
+        pushes = np.array(force)[None, :] * np.minimum(1.0, 2.0 * s)[:, None]
+        imp.set_target(pose)
+        m, d, sub, site = self._m, self._d, self._sub, self._w.tcp_site
+        err = np.empty(3)
+        tol2 = stop_tol_m * stop_tol_m
         reached = False
-        t_end = t0 + ramp_s + timeout_s
-        while d.time < t_end:
-            s = min(1.0, (d.time - t0) / ramp_s)
-            target = Pose.from_arrays(start.p + s * (pose.p - start.p), pose.quat)
-            imp.set_target(target, ff * min(1.0, s * 2))
+        for i in range(n_total):
+            imp.target_p[:] = targets[i]
+            imp.force_ff[:3] = pushes[i]
             imp.compute()
             mujoco.mj_step(m, d, sub)
-            if s >= 1.0 and np.linalg.norm(d.site_xpos[self._w.tcp_site] - pose.p) < stop_tol_m:
-                reached = True
-                break
+            if i >= n_ramp:
+                np.subtract(d.site_xpos[site], goal, out=err)
+                if float(err @ err) < tol2:
+                    reached = True
+                    break
         # hand back to joint control where the arm now is
         q = d.qpos[self._q].copy()
         self._joint_mode.engage()

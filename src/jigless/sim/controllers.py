@@ -94,9 +94,9 @@ class CartesianImpedance:
         """Joint torques [N·m] for the current state; writes them to the actuators too."""
         d = self.data
         mujoco.mj_jacSite(self.model, d, self._jp, self._jr, self.site)
-        self._j[:3] = self._jp[:, self.dof]
-        self._j[3:] = self._jr[:, self.dof]
-        self._e[:3] = self.target_p - d.site_xpos[self.site]
+        np.take(self._jp, self.dof, axis=1, out=self._j[:3])
+        np.take(self._jr, self.dof, axis=1, out=self._j[3:])
+        np.subtract(self.target_p, d.site_xpos[self.site], out=self._e[:3])
         self._e[3:] = orientation_error(self.target_r, d.site_xmat[self.site].reshape(3, 3))
         qd = d.qvel[self.dof]
         wrench = self.kp * self._e - self.kd * (self._j @ qd) + self.force_ff
