@@ -65,3 +65,18 @@ def test_plan_refuses_a_pin_that_enters_from_below(tmp_path):
     product = read_step(tmp_path / "pinned.step")
     with pytest.raises(PlanError, match="pin would have to enter the hole of block from below"):
         analyze(product)
+
+
+def test_a_chamfered_shaft_is_one_convex_geom_and_a_stepped_one_two():
+    from jigless.sim.collision import Band, solid_runs
+
+    chamfered = (
+        Band(0, 0.001, 0.004, 0.005, 0),
+        Band(0.001, 0.05, 0.005, 0.005, 0),
+        Band(0.05, 0.051, 0.005, 0.004, 0),
+    )
+    assert [len(r) for r in solid_runs(chamfered)] == [3]
+    stepped = (Band(0, 0.01, 0.005, 0.005, 0), Band(0.01, 0.02, 0.003, 0.003, 0))
+    assert [len(r) for r in solid_runs(stepped)] == [1, 1]
+    bored = (Band(0, 0.01, 0.02, 0.02, 0), Band(0.01, 0.02, 0.02, 0.02, 0.005))
+    assert [len(r) for r in solid_runs(bored)] == [1]

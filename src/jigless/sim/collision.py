@@ -123,12 +123,37 @@ def ring_boxes(
     return out
 
 
-def frustum_vertices(r0: float, r1: float, z0: float, z1: float, n: int = 32) -> np.ndarray:
-    """Vertices of a convex frustum (radii r0 at z0, r1 at z1) [m]."""
+HULL_SEGMENTS = 96
+"""Facets around a revolved convex hull; its vertices sit at r/cos(π/n), so its faces touch the CAD radius
+(the hull is at most r·(1/cos(π/n) − 1) ≈ 2.4 µm larger at 4.5 mm)."""
+
+
+def solid_runs(bands: tuple[Band, ...]) -> list[list[Band]]:
+    """Consecutive solid bands grouped into runs whose solid of revolution is convex (the radius profile is
+    concave along the axis). Each run becomes one collision geom, so a chamfer and the cylinder it leads
+    into share one surface: no internal rim for a lip or a bore edge to catch on."""
+    runs: list[list[Band]] = []
+    for b in bands:
+        if b.r_in > 0:
+            continue
+        run = runs[-1] if runs else None
+        if run is not None and abs(run[-1].z1 - b.z0) < 1e-9 and abs(run[-1].r_out1 - b.r_out0) < 1e-9:
+            slope_prev = (run[-1].r_out1 - run[-1].r_out0) / (run[-1].z1 - run[-1].z0)
+            slope = (b.r_out1 - b.r_out0) / (b.z1 - b.z0)
+            if slope <= slope_prev + 1e-9:  # concave profile: still convex
+                run.append(b)
+                continue
+        runs.append([b])
+    return runs
+
+
+def revolved_hull_vertices(run: list[Band], n: int = HULL_SEGMENTS) -> np.ndarray:
+    """Vertices (k, 3) [m] of the convex solid of revolution of a run of solid bands."""
     a = np.linspace(0, 2 * math.pi, n, endpoint=False)
-    lo = np.stack([r0 * np.cos(a), r0 * np.sin(a), np.full(n, z0)], axis=1)
-    hi = np.stack([r1 * np.cos(a), r1 * np.sin(a), np.full(n, z1)], axis=1)
-    return np.vstack([lo, hi])
+    scale = 1.0 / math.cos(math.pi / n)
+    rings = [(run[0].z0, run[0].r_out0)] + [(b.z1, b.r_out1) for b in run]
+    pts = [np.stack([r * scale * np.cos(a), r * scale * np.sin(a), np.full(n, z)], axis=1) for z, r in rings]
+    return np.vstack(pts)
 
 
 CAP_THICKNESS_M = 0.003

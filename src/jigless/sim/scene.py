@@ -10,7 +10,14 @@ import numpy as np
 
 from jigless.cad.plan import AssemblyPlan, JointType
 from jigless.cad.product import Part, Product
-from jigless.sim.collision import cap_cylinders, end_caps, frustum_vertices, ring_boxes, turned_model
+from jigless.sim.collision import (
+    cap_cylinders,
+    end_caps,
+    revolved_hull_vertices,
+    ring_boxes,
+    solid_runs,
+    turned_model,
+)
 from jigless.sim.config import CellConfig
 from jigless.sim.contacts import Bit, geom_class
 from jigless.sim.gripper import GripperNames, add_gripper
@@ -128,29 +135,31 @@ def _add_part(
                 **common,
             )
     ax, ay = model.axis_xy
-    for k, band in enumerate(model.bands):
+    for k, run in enumerate(solid_runs(model.bands)):
+        if len(run) == 1 and abs(run[0].r_out0 - run[0].r_out1) < 1e-9:  # a plain cylinder: exact primitive
+            b = run[0]
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[b.r_out0, 0.5 * (b.z1 - b.z0), 0],
+                pos=[ax, ay, 0.5 * (b.z0 + b.z1)],
+                **geom_class(Bit.SOLID),
+                **common,
+            )
+            continue
+        hull = spec.add_mesh(name=f"{part.name}_solid{k}")
+        hull.uservert = revolved_hull_vertices(run).ravel().tolist()
+        body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_MESH,
+            meshname=hull.name,
+            pos=[ax, ay, 0],
+            **geom_class(Bit.SOLID),
+            **common,
+        )
+    for band in model.bands:
+        if band.r_in <= 0:
+            continue
         z0, z1 = band.z0, band.z1
         lip = next((lp for lp in lips if lp.part == part.name and abs(lp.radius - band.r_in) < 1e-6), None)
-        if band.r_in <= 0:
-            if abs(band.r_out0 - band.r_out1) < 1e-7:
-                body.add_geom(
-                    type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                    size=[band.r_out0, 0.5 * (z1 - z0), 0],
-                    pos=[ax, ay, 0.5 * (z0 + z1)],
-                    **geom_class(Bit.SOLID),
-                    **common,
-                )
-            else:
-                fr = spec.add_mesh(name=f"{part.name}_frustum{k}")
-                fr.uservert = frustum_vertices(band.r_out0, band.r_out1, z0, z1).ravel().tolist()
-                body.add_geom(
-                    type=mujoco.mjtGeom.mjGEOM_MESH,
-                    meshname=fr.name,
-                    pos=[ax, ay, 0],
-                    **geom_class(Bit.SOLID),
-                    **common,
-                )
-            continue
         r_out = min(band.r_out0, band.r_out1)
         r_rigid = band.r_in
         if lip is not None:
