@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from jigless.pose import Pose, quat_angle
+from jigless.pose import Pose, axis_angle_quat, quat_angle, quat_mul
 from jigless.sim.cell import Cell, tool_down
 from jigless.sim.config import CellConfig
 from jigless.sim.randomize import wake
@@ -115,14 +115,63 @@ def test_peg_in_hole_needs_no_force(plastic):
     assert _warnings(w.data) == []
 
 
-def test_wrench_reads_a_held_load(plastic):
+def test_gravity_compensation_cancels_the_tool_weight_in_any_orientation(plastic):
     product, plan = plastic
     cfg = CellConfig()
     cell = Cell(build_world(product, plan, cfg), cfg)
-    cell.move_to(Pose.from_arrays((0.45, 0.0, 0.25), tool_down()))
-    cell.wait(0.3)
+    for tilt in (0.0, 0.4, 0.8):
+        q = tool_down(0.3)
+        tilted = quat_mul(axis_angle_quat((1.0, 0.0, 0.0), tilt), q)
+        cell.move_to(Pose.from_arrays((0.45, 0.0, 0.3), tilted))
+        cell.wait(0.3)
+        w = cell.wrench()
+        assert np.linalg.norm(w.force) < 0.05 and np.linalg.norm(w.torque) < 0.01, (tilt, w)
+
+
+def test_a_known_push_reads_its_force_in_the_tool_frame(plastic):
+    product, plan = plastic
+    cfg = CellConfig()
+    world = build_world(product, plan, cfg)
+    cell = Cell(world, cfg)
+    cell.move_to(Pose.from_arrays((0.45, 0.0, 0.3), tool_down(0.5)))
+    cell.wait(0.2)
     cell.zero_wrench()
-    assert np.allclose(cell.wrench().force, 0, atol=1e-6)
+    m, d = world.model, world.data
+    push = np.array([3.0, -2.0, 5.0])  # world frame [N], at the TCP
+    body = m.site_bodyid[world.tcp_site]
+    for _ in range(300):  # the push acts at the TCP: a force at the body's COM plus its moment
+        arm = d.site_xpos[world.tcp_site] - d.xipos[body]
+        d.xfrc_applied[body] = np.concatenate([push, np.cross(arm, push)])
+        mujoco.mj_step(m, d)
+    rot = d.site_xmat[world.tcp_site].reshape(3, 3)
+    w = cell.wrench("tool")
+    assert np.allclose(w.force, rot.T @ push, atol=0.05)
+    assert np.linalg.norm(w.torque) < 0.01  # a push at the TCP has no moment about it
+    ws = cell.wrench("sensor")
+    assert np.linalg.norm(ws.torque) > 0.3  # but about the flange, 0.15 m away, it has
+
+
+def test_a_held_weight_reads_m_g_along_gravity(sample_dir):
+    from jigless.cad import analyze, read_step
+    from jigless.runs.trial import knowledge_for
+    from jigless.skills.base import Memory
+    from jigless.skills.cad_guided import CadGrasp
+
+    product = read_step(sample_dir / "stack4-metal.step")
+    plan = analyze(product)
+    cfg = CellConfig()
+    world = build_world(product, plan, cfg)
+    cell = Cell(world, cfg)
+    cell.wait(0.2)
+    kn = knowledge_for(product, plan, world, cfg)
+    part = product.part(plan.base)
+    assert CadGrasp().run(cell, plan.steps[0], kn, Memory()).success_claimed
+    cell.wait(0.5)
+    rot = world.data.site_xmat[world.tcp_site].reshape(3, 3)
+    f_world = rot @ np.array(cell.wrench().force)
+    assert np.allclose(f_world, [0.0, 0.0, -part.mass * 9.81], atol=0.03 * part.mass * 9.81)
+    cell.set_payload(part.mass, (0.0, 0.0, 0.0))  # the part's weight is now expected: nothing left over
+    assert abs(cell.wrench().force[2]) < 0.03 * part.mass * 9.81
 
 
 def test_ray_cast_depth_matches_the_rendered_one(plastic):

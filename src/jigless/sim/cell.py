@@ -15,13 +15,14 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from jigless.errors import IKError, SimulationError
+from jigless.errors import ConfigError, IKError, SimulationError
 from jigless.planning.ik import ArmIK
 from jigless.planning.motion import CollisionChecker, transfer_path
 from jigless.planning.trajectory import QUINTIC_PEAK, quintic, through
 from jigless.pose import Pose
 from jigless.sim.config import CellConfig
 from jigless.sim.controllers import CartesianImpedance, JointMode
+from jigless.sim.ft import Payload, WristFT
 from jigless.sim.gripper import TCP_OFFSET_M
 from jigless.sim.sensors import DepthImage, Wrench
 from jigless.sim.world import World, robot_spec
@@ -94,7 +95,7 @@ class Cell:
         jnt = [self._m.joint(n).id for n in world.names.arm.joints]
         self._q_low = self._m.jnt_range[jnt, 0].copy()
         self._q_high = self._m.jnt_range[jnt, 1].copy()
-        self._tare = np.zeros(6)
+        self._ft = _wrist_ft(self._m, self._d, world)
         self._renderer: mujoco.Renderer | None = None
         self._raycast = os.environ.get("JIGLESS_DEPTH", "").lower() == "raycast"
         self._rays: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
@@ -126,14 +127,30 @@ class Cell:
             [d.sensordata[w.force_adr : w.force_adr + 3], d.sensordata[w.torque_adr : w.torque_adr + 3]]
         )
 
-    def zero_wrench(self) -> None:
-        """Tare the F/T sensor at the current load."""
-        self._tare = self._raw_wrench()
+    def _sensor_rot(self) -> NDArray[np.float64]:
+        return self._d.site_xmat[self._w.ft_site].reshape(3, 3)
 
-    def wrench(self) -> Wrench:
-        """The wrist wrench in the sensor (= tool) frame, minus the tare."""
-        r = self._raw_wrench() - self._tare
-        return Wrench((float(r[0]), float(r[1]), float(r[2])), (float(r[3]), float(r[4]), float(r[5])))
+    def zero_wrench(self) -> None:
+        """Tare the F/T sensor: the contact wrench reads zero now (do it with nothing touching the tool)."""
+        self._ft.tare(self._raw_wrench(), self._sensor_rot())
+
+    def set_payload(
+        self, mass_kg: float, com_in_tool_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ) -> None:
+        """Tell the gravity compensation about a held part: its mass [kg] (from CAD) and centre of mass in
+        the tool frame [m]; ``set_payload(0)`` after releasing it."""
+        com = self._ft.tcp + np.asarray(com_in_tool_m, dtype=float)
+        self._ft.payload = Payload(float(mass_kg), (float(com[0]), float(com[1]), float(com[2])))
+
+    def wrench(self, frame: str = "tool") -> Wrench:
+        """The gravity-compensated contact wrench acting on the tool, in the ``"tool"`` frame (torque about
+        the TCP) or the ``"sensor"`` frame (torque about the flange); both share the tool's axes."""
+        w = self._ft.contact(self._raw_wrench(), self._sensor_rot())
+        if frame == "tool":
+            w = self._ft.to_tool(w)
+        elif frame != "sensor":
+            raise ConfigError(f"unknown wrench frame {frame!r}; valid: sensor, tool")
+        return Wrench((float(w[0]), float(w[1]), float(w[2])), (float(w[3]), float(w[4]), float(w[5])))
 
     def capture_depth(self) -> DepthImage:
         """The wrist camera's depth image: rendered (OpenGL, e.g. ``MUJOCO_GL=egl``), or ray-cast with
@@ -327,6 +344,23 @@ class Cell:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _wrist_ft(m: mujoco.MjModel, d: mujoco.MjData, w: World) -> WristFT:
+    """The sensor's calibration from the robot model: the tool's mass and centre of mass beyond the flange
+    (the gripper, jaws open) and the TCP, in the sensor frame."""
+    scratch = mujoco.MjData(m)
+    scratch.qpos[:] = d.qpos
+    mujoco.mj_kinematics(m, scratch)
+    mujoco.mj_comPos(m, scratch)
+    site = w.ft_site
+    body = int(m.site_bodyid[site])
+    rot = scratch.site_xmat[site].reshape(3, 3)
+    origin = scratch.site_xpos[site]
+    com = rot.T @ (scratch.subtree_com[body] - origin)
+    tcp = rot.T @ (scratch.site_xpos[w.tcp_site] - origin)
+    tool = Payload(float(m.body_subtreemass[body]), (float(com[0]), float(com[1]), float(com[2])))
+    return WristFT(tool, (float(tcp[0]), float(tcp[1]), float(tcp[2])), np.array(m.opt.gravity))
 
 
 def _mat2quat(mat: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -11,6 +11,7 @@ import numpy as np
 from jigless.cad.plan import AssemblyPlan, JointType
 from jigless.cad.product import Part, Product
 from jigless.sim.collision import (
+    RING_SEGMENTS,
     cap_cylinders,
     end_caps,
     revolved_hull_vertices,
@@ -34,6 +35,8 @@ LIP_TRAVEL_M = 0.0008
 """How far a lip segment can flex outwards [m] (more than any interference)."""
 LIP_ARMATURE = 0.5
 """Reflected inertia of a lip segment [kg]: keeps the lip's stop stiff and its period above the timestep."""
+LIP_SEGMENT_MASS = 1e-4
+"""Mass of a lip segment [kg]; taken off the part's body so the part weighs what the CAD says."""
 LIP_RATE = 300.0
 """Spring rate of a lip segment [N/m]: soft, so that the force to spread it is about its preload."""
 LIP_STOP_TIMECONST = 0.004
@@ -91,7 +94,8 @@ def _add_part(
     body = spec.worldbody.add_body(name=part.name, pos=list(pos))
     body.add_freejoint(name=f"{part.name}_free")
     body.explicitinertial = True
-    body.mass = part.mass
+    n_lip_segments = RING_SEGMENTS * sum(1 for lp in lips if lp.part == part.name)
+    body.mass = part.mass - n_lip_segments * LIP_SEGMENT_MASS
     body.ipos = (np.asarray(part.center_of_mass) - c).tolist()
     i = part.inertia
     body.fullinertia = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
@@ -209,8 +213,8 @@ def _add_lip(
             quat=[math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)],
         )
         seg.explicitinertial = True
-        seg.mass = 0.002
-        seg.inertia = [1e-8, 1e-8, 1e-8]
+        seg.mass = LIP_SEGMENT_MASS
+        seg.inertia = [1e-9, 1e-9, 1e-9]
         j = seg.add_joint(
             name=f"{part.name}_lip{idx}_flex",
             type=mujoco.mjtJoint.mjJNT_SLIDE,

@@ -1,0 +1,75 @@
+"""The wrist force/torque sensor's signal chain: bias, gravity compensation, frame transfer.
+
+The simulated sensor (MuJoCo force/torque sensors at the flange site) reads the force and torque that the
+flange exerts on everything beyond it. In static balance that support plus the weight of the tool (and of
+a held payload) plus the external contact wrench is zero, so the contact wrench is recovered as
+
+    F_c = −F_s − F_b − m·gₛ,        T_c = −T_s − T_b − c × (m·gₛ)
+
+with gₛ the gravity vector in the sensor frame (from the robot's kinematics), m and c the tool's mass and
+centre of mass (the gripper's, from the robot model: calibration, not ground truth of any part) plus the
+payload's (from CAD), and (F_b, T_b) a bias set by taring. This is the "calibrated and gravity
+compensated" wrench of seed 001 §4. Inertial forces of accelerating masses are not compensated (quasi-
+static, as in the paper).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+"""Gravity in the world frame [m/s^2] (MuJoCo's default)."""
+
+
+@dataclass
+class Payload:
+    """A mass [kg] with its centre of mass [m] in the sensor frame."""
+
+    mass: float = 0.0
+    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+class WristFT:
+    """Gravity-compensated contact wrench from raw sensor readings.
+
+    Args:
+        tool: the tool beyond the sensor (the gripper), mass [kg] and COM in the sensor frame [m].
+        tcp_in_sensor: position of the tool centre point in the sensor frame [m] (same orientation).
+        gravity: gravity in the world frame [m/s^2].
+    """
+
+    def __init__(
+        self, tool: Payload, tcp_in_sensor: tuple[float, float, float], gravity: NDArray[np.float64] = GRAVITY
+    ) -> None:
+        self.tool = tool
+        self.payload = Payload()
+        self.tcp = np.asarray(tcp_in_sensor, dtype=float)
+        self.gravity = np.asarray(gravity, dtype=float)
+        self.bias = np.zeros(6)
+
+    def gravity_wrench(self, sensor_rot: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Weight of tool and payload as a wrench (force, torque about the sensor) in the sensor frame."""
+        g = sensor_rot.T @ self.gravity
+        out = np.zeros(6)
+        for p in (self.tool, self.payload):
+            if p.mass:
+                f = p.mass * g
+                out[:3] += f
+                out[3:] += np.cross(np.asarray(p.com), f)
+        return out
+
+    def contact(self, raw: NDArray[np.float64], sensor_rot: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The contact wrench (force [N], torque about the sensor [N·m]) in the sensor frame."""
+        return -raw - self.gravity_wrench(sensor_rot) - self.bias
+
+    def tare(self, raw: NDArray[np.float64], sensor_rot: NDArray[np.float64]) -> None:
+        """Make the current contact wrench read zero (remove residual offsets)."""
+        self.bias = -raw - self.gravity_wrench(sensor_rot)
+
+    def to_tool(self, wrench: NDArray[np.float64]) -> NDArray[np.float64]:
+        """A sensor-frame wrench transferred to the tool centre point (same axes, torque about the TCP)."""
+        f, t = wrench[:3], wrench[3:]
+        return np.concatenate([f, t - np.cross(self.tcp, f)])
