@@ -167,11 +167,59 @@ def test_a_held_weight_reads_m_g_along_gravity(sample_dir):
     part = product.part(plan.base)
     assert CadGrasp().run(cell, plan.steps[0], kn, Memory()).success_claimed
     cell.wait(0.5)
+    cell.set_payload(0.0)  # the grasp skill declared the part's weight; undo that to see it
     rot = world.data.site_xmat[world.tcp_site].reshape(3, 3)
     f_world = rot @ np.array(cell.wrench().force)
     assert np.allclose(f_world, [0.0, 0.0, -part.mass * 9.81], atol=0.03 * part.mass * 9.81)
     cell.set_payload(part.mass, (0.0, 0.0, 0.0))  # the part's weight is now expected: nothing left over
     assert abs(cell.wrench().force[2]) < 0.03 * part.mass * 9.81
+
+
+def _push_tcp(world, force):
+    """Hold an external force [N] (world frame) on the TCP until changed (MuJoCo keeps xfrc_applied)."""
+    d = world.data
+    body = world.model.site_bodyid[world.tcp_site]
+    arm = d.site_xpos[world.tcp_site] - d.xipos[body]
+    d.xfrc_applied[body] = np.concatenate([force, np.cross(arm, force)])
+
+
+def test_admittance_gives_way_to_an_applied_force(plastic):
+    from jigless.sim.controllers import Admittance
+
+    product, plan = plastic
+    cfg = CellConfig()
+    moved = {}
+    for name, adm in (("impedance", None), ("admittance", Admittance(stiffness=500.0))):
+        world = build_world(product, plan, cfg)
+        cell = Cell(world, cfg)
+        hold = Pose.from_arrays((0.45, 0.0, 0.3), tool_down())
+        cell.move_to(hold)
+        cell.wait(0.2)
+        cell.zero_wrench()
+        _push_tcp(world, np.array([4.0, 0.0, 0.0]))
+        cell.move_compliant(hold, timeout_s=1.5, admittance=adm, stop_tol_m=0.0)
+        moved[name] = cell.tool_pose().p - hold.p
+    assert moved["admittance"][0] > 0.004  # ≈ 4 N / 500 N/m = 8 mm, plus the impedance's own yield
+    assert moved["admittance"][0] > 2 * moved["impedance"][0] > 0
+    assert abs(moved["admittance"][1]) < 0.001
+
+
+def test_the_force_limit_aborts_a_push_into_the_table(plastic):
+    product, plan = plastic
+    cfg = CellConfig()
+    cell = Cell(build_world(product, plan, cfg), cfg)
+    cell.move_to(Pose.from_arrays((0.45, 0.0, 0.05), tool_down()))
+    cell.grip()
+    cell.zero_wrench()
+    res = cell.move_compliant(
+        Pose.from_arrays((0.45, 0.0, -0.05), tool_down()),
+        speed_mps=0.05,
+        timeout_s=2.0,
+        force_limit_n=50.0,
+        stiffness=(3000.0, 60.0),
+    )
+    assert res.aborted and not res.reached
+    assert 50.0 < res.max_force_n < 65.0
 
 
 def test_ray_cast_depth_matches_the_rendered_one(plastic):

@@ -21,7 +21,7 @@ from jigless.planning.motion import CollisionChecker, transfer_path
 from jigless.planning.trajectory import QUINTIC_PEAK, quintic, through
 from jigless.pose import Pose
 from jigless.sim.config import CellConfig
-from jigless.sim.controllers import CartesianImpedance, JointMode
+from jigless.sim.controllers import Admittance, CartesianImpedance, JointMode
 from jigless.sim.ft import Payload, WristFT
 from jigless.sim.gripper import TCP_OFFSET_M
 from jigless.sim.sensors import DepthImage, Wrench
@@ -55,10 +55,13 @@ def tool_down(yaw: float = 0.0) -> tuple[float, float, float, float]:
 
 @dataclass(frozen=True)
 class MotionResult:
-    """reached: whether the goal was reached; duration_s: simulated time taken [s]."""
+    """reached: whether the goal was reached; duration_s: simulated time taken [s]; max_force_n: the largest
+    contact force seen (compliant moves) [N]; aborted: the force limit stopped the move."""
 
     reached: bool
     duration_s: float
+    max_force_n: float = 0.0
+    aborted: bool = False
 
 
 _IK_CACHE: dict[tuple[object, ...], ArmIK] = {}
@@ -275,9 +278,16 @@ class Cell:
         timeout_s: float = 3.0,
         stiffness: tuple[float, float] | None = None,
         stop_tol_m: float = 3e-4,
+        admittance: Admittance | None = None,
+        force_limit_n: float | None = None,
     ) -> MotionResult:
         """Move the TCP towards ``pose`` under Cartesian impedance, pushing with ``force`` [N] (world frame)
-        on top; stops when within ``stop_tol_m`` [m] of the goal or after ``timeout_s`` [s]."""
+        on top; stops when within ``stop_tol_m`` [m] of the goal or after ``timeout_s`` [s].
+
+        With ``admittance``, the gravity-compensated contact force shifts the reference each control step
+        (the tool gives way). With ``force_limit_n``, the move is aborted as soon as the contact force
+        exceeds it (seed 001 §5: 50 N ends a trial as a failure).
+        """
         t0 = self.time
         start = self.tool_pose()
         imp = self._imp
@@ -296,9 +306,23 @@ class Cell:
         m, d, sub, site = self._m, self._d, self._sub, self._w.tcp_site
         err = np.empty(3)
         tol2 = stop_tol_m * stop_tol_m
-        reached = False
+        reached = aborted = False
+        sense = admittance is not None or force_limit_n is not None
+        limit2 = (force_limit_n or math.inf) ** 2
+        max_f2 = 0.0
+        if admittance is not None:
+            admittance.reset()
         for i in range(n_total):
             imp.target_p[:] = targets[i]
+            if sense:
+                f_world = self._sensor_rot() @ self._ft.contact(self._raw_wrench(), self._sensor_rot())[:3]
+                f2 = float(f_world @ f_world)
+                max_f2 = max(max_f2, f2)
+                if f2 > limit2:
+                    aborted = True
+                    break
+                if admittance is not None:
+                    imp.target_p += admittance.update(f_world, self.control_dt)
             imp.force_ff[:3] = pushes[i]
             imp.compute()
             mujoco.mj_step(m, d, sub)
@@ -312,7 +336,7 @@ class Cell:
         self._joint_mode.engage()
         d.ctrl[self._act] = q
         self._check()
-        return MotionResult(reached, self.time - t0)
+        return MotionResult(reached, self.time - t0, math.sqrt(max_f2), aborted)
 
     def _jaws(self, target: float) -> MotionResult:
         """Drive the jaw command to ``target`` (finger travel [m]) at :data:`JAW_SPEED_MPS`, then hold."""

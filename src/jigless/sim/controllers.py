@@ -103,3 +103,46 @@ class CartesianImpedance:
         tau = self._j.T @ wrench - self.null_damping * qd
         d.ctrl[self.act] = tau
         return tau
+
+
+class Admittance:
+    """Translational Cartesian admittance: the contact force moves the reference of the impedance loop,
+
+        M ẍ_c + D ẋ_c + K x_c = F_c − F_d,
+
+    integrated once per control step (damping implicit, so any damping is stable at the control rate; then
+    the position from the new velocity). The compliant offset x_c is added to the
+    planned TCP position, so the tool gives way to contact forces (seed 001 §4, Fig. 5).
+
+    Args:
+        mass: virtual mass per axis [kg]; damping [N·s/m]; stiffness [N/m] (0: pure damper, the offset
+            keeps what the force gave it).
+        desired_force: F_d, the contact force to hold, world frame [N].
+    """
+
+    def __init__(
+        self,
+        mass: float = 1.0,
+        damping: float = 400.0,
+        stiffness: float = 600.0,
+        desired_force: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    ) -> None:
+        self.m = np.full(3, mass)
+        self.d = np.full(3, damping)
+        self.k = np.full(3, stiffness)
+        self.f_d = np.asarray(desired_force, dtype=float)
+        self.x = np.zeros(3)
+        self.v = np.zeros(3)
+        self.axes = np.ones(3)
+        """1 for axes that yield, 0 for axes held stiff (e.g. the insertion axis under force control)."""
+
+    def reset(self) -> None:
+        self.x[:] = 0.0
+        self.v[:] = 0.0
+
+    def update(self, force: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+        """Advance by ``dt`` [s] under contact force ``force`` (world frame) [N]; returns the offset [m]."""
+        drive = self.axes * (force - self.f_d) - self.k * self.x
+        self.v[:] = (self.v + dt * drive / self.m) / (1.0 + dt * self.d / self.m)
+        self.x += self.v * dt
+        return self.x

@@ -12,13 +12,16 @@ from jigless.sim.cell import Cell
 @dataclass(frozen=True)
 class PartFacts:
     """What the CAD says of a part, in the product frame [m]: bottom and top heights, radius of its outer
-    outline, and the (x, y) of its top face's centre relative to its bounding-box centre."""
+    outline, the (x, y) of its top face's centre relative to its bounding-box centre, its mass [kg] and the
+    height of its centre of mass."""
 
     name: str
     bottom_z: float
     top_z: float
     outer_radius: float
     axis_xy: tuple[float, float]
+    mass: float = 0.0
+    com_z: float = 0.0
 
     @property
     def height(self) -> float:

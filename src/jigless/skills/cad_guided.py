@@ -52,6 +52,8 @@ class CadGrasp:
         cell.move_linear(Pose.from_arrays((xy[0], xy[1], g), down), speed_mps=0.15)
         cell.grip()
         width = cell.gripper_width()
+        # the held part's weight, from CAD, for the wrist sensor's gravity compensation (tool z points down)
+        cell.set_payload(facts.mass, (0.0, 0.0, g - (facts.com_z - facts.bottom_z)))
         cell.move_linear(Pose.from_arrays((xy[0], xy[1], facts.height + LIFT_M), down), speed_mps=0.25)
         ok = abs(width - 2 * facts.outer_radius) < GRASP_WIDTH_TOL_M
         return SkillResult(ok, cell.time - t0, {"located_xy": xy, "jaw_width_m": width})
@@ -101,6 +103,7 @@ class CadPlaceInsert:
             )
         reached = abs(cell.tool_pose().position[2] - seat_z) < INSERT_TOL_M
         cell.release()
+        cell.set_payload(0.0)
         cell.move_linear(Pose.from_arrays((target[0], target[1], lift_z + LIFT_M), down), speed_mps=0.25)
         if j.type == JointType.BASE:
             memory.base_xy = target
