@@ -6,14 +6,15 @@ from jigless.planning.motion import rrt_connect
 from jigless.planning.trajectory import quintic, through
 
 
-def _valid(q):
-    return not (abs(q[0]) < 0.4 and abs(q[1]) < 0.4)  # a box obstacle in the first two joints
+def _valid(q, half=0.4):
+    return not (abs(q[0]) < half and abs(q[1]) < half)  # a box obstacle in the first two joints
 
 
 def test_rrt_connect_goes_around_an_obstacle():
     q0, q1 = np.full(6, -1.0), np.full(6, 1.0)
     q0[:2], q1[:2] = (-1.0, 0.0), (1.0, 0.0)
-    path = rrt_connect(_valid, q0, q1, np.full(6, -3.0), np.full(6, 3.0), time_s=2.0)
+    # plan around the box grown by more than the checking resolution; verify against the box, finely
+    path = rrt_connect(lambda q: _valid(q, 0.45), q0, q1, np.full(6, -3.0), np.full(6, 3.0), time_s=2.0)
     assert np.allclose(path[0], q0) and np.allclose(path[-1], q1)
     for a, b in itertools.pairwise(path):
         for s in np.linspace(0, 1, 200):
