@@ -71,6 +71,32 @@ def _mates(moving: Part, other: Part) -> list[_Mate]:
     return out
 
 
+def _bore_extent(part: Part, hole: CylinderFeature) -> tuple[float, float]:
+    """(bottom, top) heights [m] of a vertical bore, extended through the coaxial widening cones (entry
+    chamfers) that continue it at either end."""
+    lo = min(hole.origin[2], float(hole.end[2]))
+    hi = max(hole.origin[2], float(hole.end[2]))
+    cones = [
+        c
+        for c in part.cones
+        if c.inward
+        and abs(c.axis[2]) > VERTICAL_COS
+        and np.hypot(c.origin[0] - hole.origin[0], c.origin[1] - hole.origin[1]) < COAXIAL_TOL
+    ]
+    grown = True
+    while grown:
+        grown = False
+        for c in cones:
+            z0, z1 = c.origin[2], c.origin[2] + c.length * c.axis[2]
+            r_at = {z0: c.radius0, z1: c.radius1}
+            a, b = min(z0, z1), max(z0, z1)
+            if abs(a - hi) < Z_TOL and r_at[b] >= r_at[a] and b > hi:
+                hi, grown = b, True
+            if abs(b - lo) < Z_TOL and r_at[a] >= r_at[b] and a < lo:
+                lo, grown = a, True
+    return lo, hi
+
+
 def _overlap_xy(a: Part, b: Part) -> bool:
     return bool(
         a.bbox_min[0] < b.bbox_max[0] - Z_TOL
@@ -120,12 +146,12 @@ def analyze(product: Product) -> AssemblyPlan:
             if mate.moving_feature.inward
             else (mate.receiving_feature, mate.moving_feature)
         )
-        hole_top = max(hole.origin[2], float(hole.end[2]))
-        hole_bottom = min(hole.origin[2], float(hole.end[2]))
+        hole_part = part if mate.moving_feature.inward else recv
+        hole_bottom, hole_top = _bore_extent(hole_part, hole)
         if not mate.moving_feature.inward and hole_top < recv.bbox_max[2] - Z_TOL:
             raise PlanError(
                 f"no stack sequence: {part.name} would have to enter the hole of {recv.name} from below "
-                f"(the hole opens at {_mm(hole_bottom)}, under {recv.name}'s top at {_mm(recv.bbox_max[2])})"
+                f"(the hole ends at {_mm(hole_top)}, under {recv.name}'s top at {_mm(recv.bbox_max[2])})"
             )
         if mate.moving_feature.inward and hole_bottom > part.bbox_min[2] + Z_TOL:
             raise PlanError(

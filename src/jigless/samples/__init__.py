@@ -11,7 +11,13 @@ from pathlib import Path
 import cadquery as cq
 
 from jigless.errors import UnknownNameError
+from jigless.samples.peghole import PEGHOLE_VARIANTS, build_peghole
 from jigless.samples.stack4 import STACK4_METAL, STACK4_PLASTIC, build_stack4
+
+
+def _peghole(name: str) -> Callable[[], cq.Assembly]:
+    return lambda: build_peghole(PEGHOLE_VARIANTS[name])
+
 
 SAMPLES: dict[str, tuple[str, Callable[[], cq.Assembly]]] = {
     "stack4-plastic": (
@@ -22,6 +28,14 @@ SAMPLES: dict[str, tuple[str, Callable[[], cq.Assembly]]] = {
         "the same structure, slightly different sizes; 316L steel",
         lambda: build_stack4(STACK4_METAL),
     ),
+    **{
+        name: (
+            f"seed-001 shaft-hole pair: Ø25 mm, depth 21 mm, {p.clearance:.2f} mm diametral clearance, "
+            + (f"{p.chamfer:g} mm entry chamfer" if p.chamfer else "chamferless"),
+            _peghole(name),
+        )
+        for name, p in PEGHOLE_VARIANTS.items()
+    },
 }
 """Registry: name -> (description, builder). Add a sample by adding an entry."""
 

@@ -29,7 +29,8 @@ VOLUME_TOL = 0.03
 class Band:
     """An axial band of a turned part, in the part's body frame (origin at the bbox centre).
 
-    z0, z1: band limits [m]; r_out: outer radius at z0 and z1 [m]; r_in: bore radius (0 for solid) [m].
+    z0, z1: band limits [m]; r_out0, r_out1: outer radius at z0 and z1 [m]; r_in: bore radius at z0 (0 for
+    solid) [m]; r_in_top: bore radius at z1 when it differs (a chamfered bore entry) [m].
     """
 
     z0: float
@@ -37,6 +38,11 @@ class Band:
     r_out0: float
     r_out1: float
     r_in: float
+    r_in_top: float | None = None
+
+    @property
+    def r_in1(self) -> float:
+        return self.r_in if self.r_in_top is None else self.r_in_top
 
 
 @dataclass(frozen=True)
@@ -93,10 +99,15 @@ def turned_model(part: Part) -> TurnedModel | None:
         ro1 = _radius_at(part, z1 - eps, inward=False)
         if ro0 is None or ro1 is None:
             continue
-        ri = _radius_at(part, 0.5 * (z0 + z1), inward=True) or 0.0
-        bands.append(Band(z0 - c[2], z1 - c[2], ro0, ro1, ri))
+        ri0 = _radius_at(part, z0 + eps, inward=True) or 0.0
+        ri1 = _radius_at(part, z1 - eps, inward=True) or 0.0
+        top = ri1 if abs(ri1 - ri0) > 1e-7 and ri0 > 0 and ri1 > 0 else None
+        if top is None:
+            ri0 = _radius_at(part, 0.5 * (z0 + z1), inward=True) or 0.0
+        bands.append(Band(z0 - c[2], z1 - c[2], ro0, ro1, ri0, top))
         h = z1 - z0
-        vol += math.pi * h * (ro0 * ro0 + ro0 * ro1 + ro1 * ro1) / 3 - math.pi * ri * ri * h
+        ri1 = top if top is not None else ri0
+        vol += math.pi * h * ((ro0 * ro0 + ro0 * ro1 + ro1 * ro1) - (ri0 * ri0 + ri0 * ri1 + ri1 * ri1)) / 3
     if not bands or abs(vol - part.volume) > VOLUME_TOL * part.volume:
         return None
     return TurnedModel((float(ax0[0] - c[0]), float(ax0[1] - c[1])), tuple(bands))
@@ -120,6 +131,27 @@ def ring_boxes(
         yaw = 2 * math.pi * k / n
         rc = r_in + half_t
         out.append(((half_t, half_w, hz), (rc * math.cos(yaw), rc * math.sin(yaw), zc), yaw))
+    return out
+
+
+def ring_wedges(
+    r_in0: float, r_in1: float, r_out: float, z0: float, z1: float, n: int = RING_SEGMENTS
+) -> list[np.ndarray]:
+    """Convex segments (each (8, 3) vertices [m], body frame) of a conical bore — a chamfered entry whose
+    radius runs from ``r_in0`` at z0 to ``r_in1`` at z1. Each segment's inner face is a plane at distance
+    r_in(z) from the axis, so the bore is a polygonal cone of inscribed radius r_in(z), closed outside."""
+    half = math.tan(math.pi / n)
+    out = []
+    for k in range(n):
+        yaw = 2 * math.pi * k / n
+        c, s = math.cos(yaw), math.sin(yaw)
+        local = []
+        for z, r in ((z0, r_in0), (z1, r_in1)):
+            for rr, w in ((r, r_out * half), (r_out, r_out * half)):
+                for sign in (-1.0, 1.0):
+                    local.append((rr, sign * w, z))
+        pts = np.array([(x * c - y * s, x * s + y * c, z) for x, y, z in local])
+        out.append(pts)
     return out
 
 
@@ -192,7 +224,7 @@ def end_caps(model: TurnedModel) -> list[Cap]:
     caps: list[Cap] = []
 
     def annulus(b: Band, top: bool) -> tuple[float, float]:
-        return (b.r_in, b.r_out1 if top else b.r_out0)
+        return (b.r_in1, b.r_out1) if top else (b.r_in, b.r_out0)
 
     for k, b in enumerate(bands):
         above = bands[k + 1] if k + 1 < len(bands) and abs(bands[k + 1].z0 - b.z1) < 1e-7 else None

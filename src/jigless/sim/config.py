@@ -129,3 +129,8 @@ class CellConfig:
             else:
                 kw[k] = tuple(v) if isinstance(v, list) else v
         return CellConfig(**kw)
+
+
+def precision_cell() -> CellConfig:
+    """The precision insertion cell of seed 001: physics at 1 kHz (10 physics steps a 100 Hz control step)."""
+    return CellConfig(control=ControlConfig(timestep_s=0.001, control_substeps=10))

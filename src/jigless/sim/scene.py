@@ -16,6 +16,7 @@ from jigless.sim.collision import (
     end_caps,
     revolved_hull_vertices,
     ring_boxes,
+    ring_wedges,
     solid_runs,
     turned_model,
 )
@@ -24,8 +25,8 @@ from jigless.sim.contacts import Bit, geom_class
 from jigless.sim.gripper import GripperNames, add_gripper
 from jigless.sim.robots.ur5e import ArmNames, add_ur5e
 
-PART_SOLREF = (0.004, 1.0)
-"""Contact time constant [s] and damping ratio of part contacts: stiff, for tight fits (>= 2 timesteps)."""
+SOLREF_TIMESTEPS = 2.0
+"""Part contacts use the stiffest stable time constant: this many physics timesteps (MuJoCo's floor)."""
 PART_SOLIMP = (0.95, 0.99, 0.0005, 0.5, 2.0)
 TABLE_HALF = (0.75, 0.6, 0.02)
 TABLE_CENTER = (0.35, 0.0)
@@ -105,7 +106,7 @@ def _add_part(
     mu = part.material.friction
     common = {
         "friction": [mu, 0.005, 0.0001],
-        "solref": list(PART_SOLREF),
+        "solref": [SOLREF_TIMESTEPS * spec.option.timestep, 1.0],
         "solimp": list(PART_SOLIMP),
         "condim": 3,
         "mass": 0,
@@ -159,12 +160,20 @@ def _add_part(
             **geom_class(Bit.SOLID),
             **common,
         )
-    for band in model.bands:
+    for k_band, band in enumerate(model.bands):
         if band.r_in <= 0:
             continue
         z0, z1 = band.z0, band.z1
-        lip = next((lp for lp in lips if lp.part == part.name and abs(lp.radius - band.r_in) < 1e-6), None)
         r_out = min(band.r_out0, band.r_out1)
+        if band.r_in_top is not None:  # a chamfered bore entry: a polygonal cone of convex wedges
+            for j, verts in enumerate(ring_wedges(band.r_in, band.r_in1, r_out, z0, z1)):
+                wedge = spec.add_mesh(name=f"{part.name}_wedge{k_band}_{j}")
+                wedge.uservert = (verts + np.array([ax, ay, 0.0])).ravel().tolist()
+                body.add_geom(
+                    type=mujoco.mjtGeom.mjGEOM_MESH, meshname=wedge.name, **geom_class(Bit.RING), **common
+                )
+            continue
+        lip = next((lp for lp in lips if lp.part == part.name and abs(lp.radius - band.r_in) < 1e-6), None)
         r_rigid = band.r_in
         if lip is not None:
             r_rigid = band.r_in + LIP_THICKNESS_M + LIP_TRAVEL_M
@@ -265,7 +274,7 @@ def build_spec(
         rgba=[0.45, 0.47, 0.5, 1],
         friction=[cfg.table_friction, 0.005, 0.0001],
         **geom_class(Bit.TABLE),
-        solref=list(PART_SOLREF),
+        solref=[SOLREF_TIMESTEPS * spec.option.timestep, 1.0],
         solimp=list(PART_SOLIMP),
     )
     wb.add_site(

@@ -1,0 +1,74 @@
+"""The precision insertion cell (seed 001): the contact model keeps the CAD clearance and is stiff."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from jigless.cad import JointType, analyze, read_step
+from jigless.samples import export_sample
+from jigless.samples.peghole import PEGHOLE_VARIANTS
+from jigless.sim.config import precision_cell
+from jigless.sim.randomize import wake
+from jigless.sim.world import build_world
+
+
+@pytest.fixture(scope="module", params=sorted(PEGHOLE_VARIANTS))
+def peghole(request, tmp_path_factory):
+    path = export_sample(request.param, tmp_path_factory.mktemp("ph") / f"{request.param}.step")
+    product = read_step(path)
+    return request.param, product, analyze(product)
+
+
+def _seat(world, product, plan, lift=0.0):
+    """Put the block at the assembly area and the peg at its CAD pose in it (``lift`` [m] higher)."""
+    base = product.part(plan.base)
+    origin = np.array([0.5, 0.1, base.bbox_center[2] - base.bbox_min[2]])
+    for step in plan.steps:
+        adr = world.part_qadr[step.part]
+        world.data.qpos[adr : adr + 3] = (
+            origin + np.asarray(step.offset_from_base) + (0, 0, lift if step.index else 0)
+        )
+        world.data.qpos[adr + 3 : adr + 7] = (1, 0, 0, 0)
+    wake(world, 0)
+    mujoco.mj_forward(world.model, world.data)
+
+
+def _penetrates(world, a, b):
+    m, d = world.model, world.data
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_collision(m, d)
+    ba, bb = world.part_body[a], world.part_body[b]
+    for i in range(d.ncon):
+        c = d.contact[i]
+        pair = {m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]}
+        if pair == {ba, bb} and c.dist < 0:
+            return True
+    return False
+
+
+def test_the_analyser_sees_a_peg_in_hole_with_the_cad_clearance(peghole):
+    name, _product, plan = peghole
+    p = PEGHOLE_VARIANTS[name]
+    assert [s.part for s in plan.steps] == ["block", "peg"]
+    assert plan.steps[1].joint.type == JointType.PEG_IN_HOLE
+    assert plan.steps[1].joint.clearance == pytest.approx(0.5 * p.clearance * 1e-3, abs=1e-8)
+
+
+def test_the_free_clearance_in_the_simulation_equals_the_cad_clearance(peghole):
+    """Slide the peg kinematically in 12 directions until its collision geometry first touches the bore."""
+    name, product, plan = peghole
+    world = build_world(product, plan, precision_cell())
+    _seat(world, product, plan, lift=0.005)
+    radial = plan.steps[1].joint.clearance
+    adr = world.part_qadr["peg"]
+    centre = world.data.qpos[adr : adr + 2].copy()
+    for k in range(12):
+        a = 2 * math.pi * k / 12 + 0.1
+        lo, hi = 0.0, 4 * radial
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            world.data.qpos[adr : adr + 2] = centre + mid * np.array([math.cos(a), math.sin(a)])
+            lo, hi = (lo, mid) if _penetrates(world, "peg", "block") else (mid, hi)
+        assert lo == pytest.approx(radial, abs=1e-5), (name, k, lo)
