@@ -72,3 +72,35 @@ def test_the_free_clearance_in_the_simulation_equals_the_cad_clearance(peghole):
             world.data.qpos[adr : adr + 2] = centre + mid * np.array([math.cos(a), math.sin(a)])
             lo, hi = (lo, mid) if _penetrates(world, "peg", "block") else (mid, hi)
         assert lo == pytest.approx(radial, abs=1e-5), (name, k, lo)
+
+
+def test_a_50_n_push_does_not_penetrate_the_wall_more_than_50_um(peghole):
+    """Peg and block pressed against each other with 50 N at the middle of their engagement (no gravity,
+    no couple): the contact's constraint violation stays under 0.05 mm at 1 kHz."""
+    name, product, plan = peghole
+    world = build_world(product, plan, precision_cell())
+    m, d = world.model, world.data
+    m.opt.gravity[:] = 0.0
+    _seat(world, product, plan)
+    bp, bb = world.part_body["peg"], world.part_body["block"]
+    block = product.part("block")
+    joint = plan.steps[1].joint
+    # the middle of the engagement, in height above the block's body origin (its bbox centre)
+    mid = block.bbox_max[2] - 0.5 * joint.depth - block.bbox_center[2]
+    f = np.array([50.0, 0.0, 0.0])
+    for _ in range(int(0.5 / m.opt.timestep)):
+        point = np.array([d.xpos[bp][0], d.xpos[bp][1], d.xpos[bb][2] + mid])
+        d.xfrc_applied[bp] = np.concatenate([f, np.cross(point - d.xipos[bp], f)])
+        d.xfrc_applied[bb] = np.concatenate([-f, np.cross(point - d.xipos[bb], -f)])
+        mujoco.mj_step(m, d)
+    pair = {bp, bb}
+    depth = max(
+        (
+            -d.contact[i].dist
+            for i in range(d.ncon)
+            if {m.geom_bodyid[d.contact[i].geom1], m.geom_bodyid[d.contact[i].geom2]} == pair
+        ),
+        default=0.0,
+    )
+    assert 0.0 < depth < 5e-5, (name, depth)
+    assert [w.number for w in d.warning if w.number] == []
