@@ -80,3 +80,41 @@ def test_a_chamfered_shaft_is_one_convex_geom_and_a_stepped_one_two():
     assert [len(r) for r in solid_runs(stepped)] == [1, 1]
     bored = (Band(0, 0.01, 0.02, 0.02, 0), Band(0.01, 0.02, 0.02, 0.02, 0.005))
     assert [len(r) for r in solid_runs(bored)] == [1]
+
+
+def test_heightmap_of_a_synthetic_disc():
+    from jigless.sim.heightmap import heightmap
+
+    img = _disc_image((0.01, -0.005), 0.02, 0.03)
+    hm = heightmap(img, (0.0, 0.0), size_m=0.1, pixels=224)
+    assert hm.data.shape == (224, 224)
+    r, c = hm.cell_of(0.01, -0.005)
+    assert hm.data[r, c] == pytest.approx(0.03, abs=1e-6)
+    assert hm.data[hm.cell_of(-0.04, 0.04)] == pytest.approx(0.0, abs=1e-6)
+    rows, cols = np.nonzero(hm.data > 0.015)
+    x, y = hm.cell_center(rows.mean(), cols.mean())
+    assert abs(x - 0.01) < 5e-4 and abs(y + 0.005) < 5e-4
+    area = (hm.data > 0.015).sum() * hm.pixel_m**2
+    assert area == pytest.approx(np.pi * 0.02**2, rel=0.1)
+
+
+def test_heightmap_from_the_wrist_camera_sees_a_part_at_its_feeder(plastic):
+    from jigless.sim.cell import Cell
+    from jigless.sim.config import CellConfig
+    from jigless.sim.heightmap import heightmap
+    from jigless.sim.world import build_world
+    from jigless.skills.localize import camera_over
+
+    product, plan = plastic
+    cfg = CellConfig()
+    world = build_world(product, plan, cfg)
+    cell = Cell(world, cfg)
+    slot = cfg.feeder_origin
+    cell.move_to(camera_over(cell, slot, 0.18))
+    hm = heightmap(cell.capture_depth(), slot)
+    bottom = product.part("bottom")
+    assert float(hm.data.max()) == pytest.approx(bottom.size[2], abs=5e-4)
+    rows, cols = np.nonzero(hm.data > 0.5 * bottom.size[2])
+    x, y = hm.cell_center(rows.mean(), cols.mean())
+    truth = world.data.xpos[world.part_body["bottom"]]  # the test may look; the skill may not
+    assert abs(x - truth[0]) < 5e-4 and abs(y - truth[1]) < 5e-4
