@@ -1,0 +1,251 @@
+"""The placement-error compensation module of seed 000 §III.E: a spatial transformer network.
+
+A localisation network reads a heightmap of the (possibly displaced) target part and outputs the 2×3 affine
+θ; a grid generator and a bilinear sampler warp the input by θ; training minimises, without labels, the
+mean squared error of equation (5) between the warped image and the reference image of the centred part.
+The learned θ is read as scale, rotation and translation by equation (6) and compensates the learned
+placing pose by equation (7).
+
+Coordinates: θ acts on normalised image coordinates in [−1, 1] (PyTorch's ``affine_grid``, x to the right
+along columns, y down along rows); a translation θ13 of 1 is half the image width.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from torch import nn
+from torch.nn import functional as F
+
+
+@dataclass(frozen=True)
+class STNConfig:
+    """Network and training settings.
+
+    Attributes:
+        image_px: side of the (square) input heightmaps [px].
+        channels: widths of the localisation network's convolution stages.
+        lr: Adam learning rate; batch: batch size; steps: optimiser steps.
+        height_scale: heights [m] are divided by this before entering the network.
+    """
+
+    image_px: int = 224
+    channels: tuple[int, ...] = (16, 32, 64, 64)
+    lr: float = 1e-3
+    batch: int = 64
+    steps: int = 3000
+    height_scale: float = 0.05
+
+
+class SpatialTransformer(nn.Module):
+    """Localisation network → θ (2×3), grid generator, bilinear sampler."""
+
+    def __init__(self, cfg: STNConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        layers: list[nn.Module] = []
+        c_in = 1
+        for c in cfg.channels:
+            layers += [nn.Conv2d(c_in, c, 5, stride=2, padding=2), nn.ReLU()]
+            c_in = c
+        self.features = nn.Sequential(*layers, nn.AdaptiveAvgPool2d(4), nn.Flatten())
+        self.head = nn.Sequential(nn.Linear(c_in * 16, 64), nn.ReLU(), nn.Linear(64, 6))
+        last = self.head[-1]
+        assert isinstance(last, nn.Linear)
+        nn.init.zeros_(last.weight)
+        with torch.no_grad():
+            last.bias.copy_(torch.tensor([1.0, 0.0, 0.0, 0.0, 1.0, 0.0]))  # start at the identity
+
+    def theta(self, x: torch.Tensor) -> torch.Tensor:
+        """θ (N, 2, 3) for heightmaps ``x`` (N, 1, H, W) [m]."""
+        z = self.features(x / self.cfg.height_scale)
+        return self.head(z).view(-1, 2, 3)
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        th = self.theta(x)
+        grid = F.affine_grid(th, list(x.shape), align_corners=False)
+        return F.grid_sample(x, grid, mode="bilinear", padding_mode="zeros", align_corners=False), th
+
+
+def warp(images: torch.Tensor, theta: torch.Tensor) -> torch.Tensor:
+    """Sample ``images`` (N, 1, H, W) through the affine grids ``theta`` (N, 2, 3)."""
+    grid = F.affine_grid(theta, list(images.shape), align_corners=False)
+    return F.grid_sample(images, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
+
+
+def theta_of(
+    scale: NDArray[np.float64],
+    angle_rad: NDArray[np.float64],
+    dx: NDArray[np.float64],
+    dy: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """θ (N, 2, 3) of equation (6) from scale, rotation and normalised translation."""
+    c, s = scale * np.cos(angle_rad), scale * np.sin(angle_rad)
+    return np.stack([np.stack([c, -s, dx], -1), np.stack([s, c, dy], -1)], 1)
+
+
+def decompose(theta: NDArray[np.float64], image_px: int) -> dict[str, NDArray[np.float64]]:
+    """Equation (6): scale s = √(θ11² + θ12²), rotation Δφ = atan2(−θ12, θ11) [rad], and translation in
+    pixels (Δx along columns, Δy along rows)."""
+    t = np.asarray(theta, dtype=float).reshape(-1, 2, 3)
+    return {
+        "scale": np.hypot(t[:, 0, 0], t[:, 0, 1]),
+        "angle": np.arctan2(-t[:, 0, 1], t[:, 0, 0]),
+        "dx_px": t[:, 0, 2] * image_px / 2.0,
+        "dy_px": t[:, 1, 2] * image_px / 2.0,
+    }
+
+
+def compensate(
+    pose: tuple[float, float, float], theta: NDArray[np.float64], pixel_m: float, image_px: int
+) -> tuple[float, float, float]:
+    """Equation (7): the placing pose (x, y [m], φ [rad]) learned for the centred part, moved by the
+    translation and rotation the STN read off the heightmap. Heightmap rows run along +y, columns along +x,
+    so a translation of (Δx, Δy) pixels is (Δx, Δy)·pixel_m metres."""
+    p = decompose(theta, image_px)
+    return (
+        pose[0] + float(p["dx_px"][0]) * pixel_m,
+        pose[1] + float(p["dy_px"][0]) * pixel_m,
+        pose[2] + float(p["angle"][0]),
+    )
+
+
+@dataclass(frozen=True)
+class TransformGrid:
+    """The seed-000 set of training transforms: scales, translations [m] and rotations [deg]."""
+
+    scales: tuple[float, ...] = tuple(round(0.5 + 0.1 * k, 1) for k in range(8))
+    translations_m: tuple[float, ...] = tuple(round(-0.05 + 0.01 * k, 2) for k in range(11))
+    rotations_deg: tuple[float, ...] = tuple(45.0 * k for k in range(8))
+
+
+@dataclass
+class Dataset:
+    """Inputs (N, 1, H, W), which reference each came from, and the θ that maps it back (for evaluation)."""
+
+    inputs: torch.Tensor
+    ref_index: torch.Tensor
+    theta_true: NDArray[np.float64] = field(repr=False)
+
+
+def make_dataset(
+    references: NDArray[np.float32],
+    n: int,
+    rng: np.random.Generator,
+    pixel_m: float,
+    grid: TransformGrid | None = None,
+) -> Dataset:
+    """``n`` transformed copies of the reference heightmaps (K, H, W), each a random draw from ``grid``.
+
+    A copy is the reference displaced by (tx, ty) [m], rotated and scaled; its θ_true is the warp that
+    brings it back onto the reference — what the STN must find.
+    """
+    grid = grid or TransformGrid()
+    k, h, w = references.shape
+    idx = rng.integers(0, k, n)
+    s = rng.choice(grid.scales, n)
+    a = np.radians(rng.choice(grid.rotations_deg, n))
+    tx = rng.choice(grid.translations_m, n) / (pixel_m * w / 2.0)
+    ty = rng.choice(grid.translations_m, n) / (pixel_m * h / 2.0)
+    # the input shows the reference scaled by s, rotated by a and moved by t: sampling the reference at
+    # A⁻¹(p − t) draws it; the way back onto the reference is θ_true = (A, t).
+    inv_s, ca, sa = 1.0 / s, np.cos(a), np.sin(a)
+    m00, m01, m10, m11 = inv_s * ca, inv_s * sa, -inv_s * sa, inv_s * ca
+    b0, b1 = -(m00 * tx + m01 * ty), -(m10 * tx + m11 * ty)
+    forward = np.stack([np.stack([m00, m01, b0], -1), np.stack([m10, m11, b1], -1)], 1)
+    refs = torch.from_numpy(references[idx][:, None].astype(np.float32))
+    with torch.no_grad():
+        inputs = warp(refs, torch.from_numpy(forward.astype(np.float32)))
+    return Dataset(inputs, torch.from_numpy(idx), theta_of(s, a, tx, ty))
+
+
+def train_stn(
+    model: SpatialTransformer,
+    references: NDArray[np.float32],
+    data: Dataset,
+    cfg: STNConfig,
+    seed: int,
+    progress: Callable[[int, float], None] | None = None,
+) -> list[float]:
+    """Minimise equation (5) — the MSE between warped inputs and their references; returns the losses."""
+    gen = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed)
+    refs = torch.from_numpy(references[:, None].astype(np.float32))
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    losses = []
+    n = data.inputs.shape[0]
+    model.train()
+    for step in range(cfg.steps):
+        b = torch.randint(0, n, (min(cfg.batch, n),), generator=gen)
+        out, _ = model(data.inputs[b])
+        loss = F.mse_loss(out / cfg.height_scale, refs[data.ref_index[b]] / cfg.height_scale)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(float(loss.detach()))
+        if progress is not None:
+            progress(step, losses[-1])
+    return losses
+
+
+def estimate(model: SpatialTransformer, inputs: torch.Tensor, batch: int = 256) -> NDArray[np.float64]:
+    """θ (N, 2, 3) the model reads off ``inputs``."""
+    model.eval()
+    out = []
+    with torch.no_grad():
+        for i in range(0, inputs.shape[0], batch):
+            out.append(model.theta(inputs[i : i + batch]).numpy())
+    return np.concatenate(out).astype(float)
+
+
+def rmse(model: SpatialTransformer, data: Dataset, image_px: int) -> dict[str, float]:
+    """Root-mean-square errors of scale and of Δx, Δy [px] against the true transforms (Table I)."""
+    est = decompose(estimate(model, data.inputs), image_px)
+    true = decompose(data.theta_true, image_px)
+    return {
+        "scale": float(np.sqrt(np.mean((est["scale"] - true["scale"]) ** 2))),
+        "dx_px": float(np.sqrt(np.mean((est["dx_px"] - true["dx_px"]) ** 2))),
+        "dy_px": float(np.sqrt(np.mean((est["dy_px"] - true["dy_px"]) ** 2))),
+        "angle_deg": float(
+            np.degrees(np.sqrt(np.mean(np.angle(np.exp(1j * (est["angle"] - true["angle"]))) ** 2)))
+        ),
+    }
+
+
+def save(model: SpatialTransformer, path: Path) -> None:
+    """Weights and configuration, written atomically."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save({"config": asdict(model.cfg), "state": model.state_dict()}, tmp)
+    tmp.replace(path)
+
+
+def load(path: Path) -> SpatialTransformer:
+    blob = torch.load(Path(path), map_location="cpu", weights_only=True)
+    kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in blob["config"].items()}
+    cfg = STNConfig(**kw)
+    model = SpatialTransformer(cfg)
+    model.load_state_dict(blob["state"])
+    return model
+
+
+__all__ = [
+    "STNConfig",
+    "SpatialTransformer",
+    "TransformGrid",
+    "compensate",
+    "decompose",
+    "load",
+    "make_dataset",
+    "rmse",
+    "save",
+    "theta_of",
+    "train_stn",
+    "warp",
+]
