@@ -62,7 +62,7 @@ def test_the_stn_learns_to_recover_known_transforms_without_labels():
     test = make_dataset(refs, 300, np.random.default_rng(1), PIXEL_M, GRID)
     model = SpatialTransformer(CFG)
     before = rmse(model, test, PX)
-    losses = train_stn(model, refs, data, CFG, seed=0)
+    losses = train_stn(model, data, CFG, seed=0)
     after = rmse(model, test, PX)
     assert np.mean(losses[-50:]) < 0.2 * np.mean(losses[:50])
     assert after["dx_px"] < 0.5 and after["dy_px"] < 0.5 and after["scale"] < 0.03, after
@@ -75,9 +75,25 @@ def test_seeded_training_is_reproducible_and_save_load_round_trips(tmp_path):
     cfg = STNConfig(image_px=PX, channels=(8, 8), steps=20, batch=16)
     a, b = SpatialTransformer(cfg), SpatialTransformer(cfg)
     b.load_state_dict(a.state_dict())
-    assert train_stn(a, refs, data, cfg, seed=3) == train_stn(b, refs, data, cfg, seed=3)
+    assert train_stn(a, data, cfg, seed=3) == train_stn(b, data, cfg, seed=3)
     save(a, tmp_path / "stn.pt")
     c = load(tmp_path / "stn.pt")
-    x = data.inputs[:4]
+    x = data.inputs(slice(0, 4))
     with torch.no_grad():
         assert torch.equal(a.theta(x), c.theta(x))
+
+
+def test_a_resumed_training_continues_exactly():
+    refs = _references()
+    data = make_dataset(refs, 200, np.random.default_rng(0), PIXEL_M, GRID)
+    cfg = STNConfig(image_px=PX, channels=(8, 8), steps=20, batch=16)
+    whole = SpatialTransformer(cfg)
+    split = SpatialTransformer(cfg)
+    split.load_state_dict(whole.state_dict())
+    train_stn(whole, data, cfg, seed=5)
+    opt = torch.optim.Adam(split.parameters(), lr=cfg.lr)
+    half = STNConfig(image_px=PX, channels=(8, 8), steps=10, batch=16)
+    train_stn(split, data, half, seed=5, optimizer=opt)
+    train_stn(split, data, cfg, seed=5, optimizer=opt, start_step=10)
+    for p, q in zip(whole.parameters(), split.parameters(), strict=True):
+        assert torch.allclose(p, q)

@@ -127,11 +127,25 @@ class TransformGrid:
 
 @dataclass
 class Dataset:
-    """Inputs (N, 1, H, W), which reference each came from, and the θ that maps it back (for evaluation)."""
+    """Transformed copies of reference heightmaps, drawn lazily: the references (K, H, W), which reference
+    each copy shows, the warp that draws it, and θ_true — the warp that brings it back (for evaluation).
+    60 000 copies of a 224×224 heightmap would take 12 GB; drawn per batch they take nothing."""
 
-    inputs: torch.Tensor
+    references: torch.Tensor
     ref_index: torch.Tensor
+    forward: torch.Tensor
     theta_true: NDArray[np.float64] = field(repr=False)
+
+    def __len__(self) -> int:
+        return int(self.ref_index.shape[0])
+
+    def inputs(self, index: torch.Tensor | slice) -> torch.Tensor:
+        """The copies ``index`` as (n, 1, H, W) heightmaps [m]."""
+        with torch.no_grad():
+            return warp(self.references[self.ref_index[index]], self.forward[index])
+
+    def targets(self, index: torch.Tensor | slice) -> torch.Tensor:
+        return self.references[self.ref_index[index]]
 
 
 def make_dataset(
@@ -143,8 +157,8 @@ def make_dataset(
 ) -> Dataset:
     """``n`` transformed copies of the reference heightmaps (K, H, W), each a random draw from ``grid``.
 
-    A copy is the reference displaced by (tx, ty) [m], rotated and scaled; its θ_true is the warp that
-    brings it back onto the reference — what the STN must find.
+    A copy is the reference moved by (tx, ty) [m], rotated and scaled; its θ_true is the warp that brings it
+    back onto the reference — what the STN must find.
     """
     grid = grid or TransformGrid()
     k, h, w = references.shape
@@ -153,38 +167,41 @@ def make_dataset(
     a = np.radians(rng.choice(grid.rotations_deg, n))
     tx = rng.choice(grid.translations_m, n) / (pixel_m * w / 2.0)
     ty = rng.choice(grid.translations_m, n) / (pixel_m * h / 2.0)
-    # the input shows the reference scaled by s, rotated by a and moved by t: sampling the reference at
-    # A⁻¹(p − t) draws it; the way back onto the reference is θ_true = (A, t).
+    # the copy shows the reference scaled by s, rotated by a and moved by t: it samples the reference at
+    # A⁻¹(p − t); the way back onto the reference is θ_true = (A, t).
     inv_s, ca, sa = 1.0 / s, np.cos(a), np.sin(a)
     m00, m01, m10, m11 = inv_s * ca, inv_s * sa, -inv_s * sa, inv_s * ca
     b0, b1 = -(m00 * tx + m01 * ty), -(m10 * tx + m11 * ty)
     forward = np.stack([np.stack([m00, m01, b0], -1), np.stack([m10, m11, b1], -1)], 1)
-    refs = torch.from_numpy(references[idx][:, None].astype(np.float32))
-    with torch.no_grad():
-        inputs = warp(refs, torch.from_numpy(forward.astype(np.float32)))
-    return Dataset(inputs, torch.from_numpy(idx), theta_of(s, a, tx, ty))
+    return Dataset(
+        torch.from_numpy(references[:, None].astype(np.float32)),
+        torch.from_numpy(idx),
+        torch.from_numpy(forward.astype(np.float32)),
+        theta_of(s, a, tx, ty),
+    )
 
 
 def train_stn(
     model: SpatialTransformer,
-    references: NDArray[np.float32],
     data: Dataset,
     cfg: STNConfig,
     seed: int,
     progress: Callable[[int, float], None] | None = None,
+    start_step: int = 0,
+    optimizer: torch.optim.Optimizer | None = None,
 ) -> list[float]:
-    """Minimise equation (5) — the MSE between warped inputs and their references; returns the losses."""
-    gen = torch.Generator().manual_seed(seed)
-    torch.manual_seed(seed)
-    refs = torch.from_numpy(references[:, None].astype(np.float32))
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    """Minimise equation (5) — the MSE between warped inputs and their references — from ``start_step`` to
+    ``cfg.steps``. Each step's batch comes from a generator seeded by (seed, step), so a run resumed from a
+    checkpoint continues exactly as an uninterrupted one would. Returns the losses."""
+    opt = optimizer or torch.optim.Adam(model.parameters(), lr=cfg.lr)
     losses = []
-    n = data.inputs.shape[0]
+    n = len(data)
     model.train()
-    for step in range(cfg.steps):
+    for step in range(start_step, cfg.steps):
+        gen = torch.Generator().manual_seed(seed * 1_000_003 + step)
         b = torch.randint(0, n, (min(cfg.batch, n),), generator=gen)
-        out, _ = model(data.inputs[b])
-        loss = F.mse_loss(out / cfg.height_scale, refs[data.ref_index[b]] / cfg.height_scale)
+        out, _ = model(data.inputs(b))
+        loss = F.mse_loss(out / cfg.height_scale, data.targets(b) / cfg.height_scale)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -194,19 +211,19 @@ def train_stn(
     return losses
 
 
-def estimate(model: SpatialTransformer, inputs: torch.Tensor, batch: int = 256) -> NDArray[np.float64]:
-    """θ (N, 2, 3) the model reads off ``inputs``."""
+def estimate(model: SpatialTransformer, data: Dataset, batch: int = 128) -> NDArray[np.float64]:
+    """θ (N, 2, 3) the model reads off every copy in ``data``."""
     model.eval()
     out = []
     with torch.no_grad():
-        for i in range(0, inputs.shape[0], batch):
-            out.append(model.theta(inputs[i : i + batch]).numpy())
+        for i in range(0, len(data), batch):
+            out.append(model.theta(data.inputs(slice(i, i + batch))).numpy())
     return np.concatenate(out).astype(float)
 
 
 def rmse(model: SpatialTransformer, data: Dataset, image_px: int) -> dict[str, float]:
     """Root-mean-square errors of scale and of Δx, Δy [px] against the true transforms (Table I)."""
-    est = decompose(estimate(model, data.inputs), image_px)
+    est = decompose(estimate(model, data), image_px)
     true = decompose(data.theta_true, image_px)
     return {
         "scale": float(np.sqrt(np.mean((est["scale"] - true["scale"]) ** 2))),
