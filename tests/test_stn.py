@@ -97,3 +97,19 @@ def test_a_resumed_training_continues_exactly():
     train_stn(split, data, cfg, seed=5, optimizer=opt, start_step=10)
     for p, q in zip(whole.parameters(), split.parameters(), strict=True):
         assert torch.allclose(p, q)
+
+
+@pytest.mark.slow
+def test_train_stn_writes_its_directory_and_resumes(plastic, tmp_path):
+    from dataclasses import replace
+
+    from jigless.learning.stn_train import STNRun, train
+
+    product, plan = plastic
+    run = STNRun(train_size=200, test_size=50, net=replace(STNRun().net, image_px=64, steps=12, batch=8))
+    m1 = train(product, plan, run, tmp_path / "a")
+    for f in ("config.json", "checkpoint.pt", "stn.pt", "metrics.json", "losses.csv", "loss.png"):
+        assert (tmp_path / "a" / f).exists(), f
+    assert m1["steps"] == 12 and set(m1) >= {"scale", "dx_px", "dy_px"}
+    # resuming a finished run trains no further and gives the same figures
+    assert train(product, plan, run, tmp_path / "a")["dx_px"] == m1["dx_px"]

@@ -22,6 +22,8 @@ app = typer.Typer(
 )
 samples_app = typer.Typer(no_args_is_help=True, help="Bundled sample products.")
 bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks that produce the project's figures.")
+train_app = typer.Typer(no_args_is_help=True, help="Train the learned modules.")
+app.add_typer(train_app, name="train")
 app.add_typer(samples_app, name="samples")
 app.add_typer(bench_app, name="bench")
 out = Console()
@@ -248,6 +250,54 @@ def samples_export(name: str, out_file: Path) -> None:
     from jigless.samples import export_sample
 
     out.print(f"wrote {export_sample(name, out_file)}")
+
+
+@train_app.command("stn")
+def train_stn_cmd(
+    file: Annotated[Path | None, typer.Argument(help="STEP file; default: stack4-plastic")] = None,
+    steps: Annotated[int, typer.Option(min=1, help="Optimiser steps.")] = 3000,
+    train_size: Annotated[int, typer.Option(min=1)] = 60_000,
+    test_size: Annotated[int, typer.Option(min=1)] = 5_000,
+    seed: int = 0,
+    out_dir: Annotated[Path, typer.Option("--out", help="Training directory.")] = Path("runs/train-stn"),
+    resume: Annotated[bool, typer.Option(help="Continue from the checkpoint in --out.")] = True,
+) -> None:
+    """Train the STN compensation module (seed 000 §III.E) on the product's reference heightmaps."""
+    from dataclasses import replace
+
+    from jigless.cad import analyze as _analyze
+    from jigless.cad import read_step
+    from jigless.learning.stn_train import STNRun
+    from jigless.learning.stn_train import train as _train
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    product = read_step(_product_path(file))
+    plan = _analyze(product)
+    base = STNRun()
+    run = STNRun(train_size=train_size, test_size=test_size, seed=seed, net=replace(base.net, steps=steps))
+    t0 = time.perf_counter()
+    with Progress(
+        TextColumn("training STN"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("loss {task.fields[loss]}"),
+        TimeElapsedColumn(),
+        console=err,
+    ) as bar:
+        task = bar.add_task("steps", total=steps, loss="-")
+
+        def tick(step: int, loss: float) -> None:
+            bar.update(task, completed=step + 1, loss=f"{loss:.2e}")
+
+        metrics = _train(product, plan, run, out_dir, resume=resume, progress=tick)
+    t = Table(title=f"STN on {product.name}: RMSE on {metrics['test_size']} test images (seed 000 Table I)")
+    t.add_column("parameter")
+    t.add_column("RMSE", justify="right")
+    t.add_row("scaling", f"{metrics['scale']:.4f}")
+    t.add_row("Δx [px]", f"{metrics['dx_px']:.3f}")
+    t.add_row("Δy [px]", f"{metrics['dy_px']:.3f}")
+    out.print(t)
+    out.print(f"{metrics['steps']} steps, {time.perf_counter() - t0:.0f} s; weights in {out_dir / 'stn.pt'}")
 
 
 @bench_app.command("sim-speed")

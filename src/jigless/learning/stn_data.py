@@ -1,0 +1,56 @@
+"""Reference heightmaps for the STN: each receiving sub-assembly of a plan, centred at the assembly area,
+seen from above by the wrist camera (seed 000 §IV.C: "three reference images used in the placing model
+training ... top-down views of centered target parts")."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from jigless.cad.plan import AssemblyPlan
+from jigless.cad.product import Product
+from jigless.sim.cell import Cell
+from jigless.sim.config import CellConfig
+from jigless.sim.heightmap import heightmap
+from jigless.sim.randomize import wake
+from jigless.sim.world import build_world
+from jigless.skills.localize import camera_over
+
+REFERENCE_CROP_M = 0.16
+"""Side of the reference heightmaps [m]: a 5 cm displacement of the widest part stays in view."""
+REFERENCE_STANDOFF_M = 0.26
+"""Camera height above the table for the reference views [m] (sees the whole crop)."""
+PARKED = (0.2, -0.45)
+"""Where parts not yet assembled wait, out of the camera's view (x, y) [m]."""
+
+
+def reference_heightmaps(
+    product: Product, plan: AssemblyPlan, cfg: CellConfig | None = None, pixels: int = 224
+) -> tuple[NDArray[np.float32], float]:
+    """One heightmap per placing step: the parts assembled before it, centred at the assembly area.
+
+    Returns (K, pixels, pixels) heights [m] and the pixel size [m]. This is training-data generation, so
+    it places parts at their CAD poses directly; the learned module later sees only camera heightmaps.
+    """
+    cfg = cfg or CellConfig()
+    world = build_world(product, plan, cfg)
+    cell = Cell(world, cfg)
+    base = product.part(plan.base)
+    origin = np.array([*cfg.assembly_area, base.bbox_center[2] - base.bbox_min[2]])
+    cell.move_to(camera_over(cell, cfg.assembly_area, REFERENCE_STANDOFF_M))
+    refs = []
+    for k in range(1, len(plan.steps)):
+        for j, step in enumerate(plan.steps):
+            adr = world.part_qadr[step.part]
+            if j < k:
+                world.data.qpos[adr : adr + 3] = origin + np.asarray(step.offset_from_base)
+            else:
+                world.data.qpos[adr : adr + 3] = (PARKED[0] + 0.06 * j, PARKED[1], 0.5)
+            world.data.qpos[adr + 3 : adr + 7] = (1.0, 0.0, 0.0, 0.0)
+        wake(world, 0)
+        mujoco.mj_forward(world.model, world.data)
+        hm = heightmap(cell.capture_depth(), cfg.assembly_area, REFERENCE_CROP_M, pixels)
+        refs.append(hm.data)
+    cell.close()
+    return np.stack(refs).astype(np.float32), REFERENCE_CROP_M / pixels
