@@ -4,7 +4,6 @@ training ... top-down views of centered target parts")."""
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
@@ -13,7 +12,7 @@ from jigless.cad.product import Product
 from jigless.sim.cell import Cell
 from jigless.sim.config import CellConfig
 from jigless.sim.heightmap import heightmap
-from jigless.sim.randomize import wake
+from jigless.sim.staging import stage_assembled
 from jigless.sim.world import build_world
 from jigless.skills.localize import camera_over
 
@@ -21,8 +20,6 @@ REFERENCE_CROP_M = 0.16
 """Side of the reference heightmaps [m]: a 5 cm displacement of the widest part stays in view."""
 REFERENCE_STANDOFF_M = 0.26
 """Camera height above the table for the reference views [m] (sees the whole crop)."""
-PARKED = (0.2, -0.45)
-"""Where parts not yet assembled wait, out of the camera's view (x, y) [m]."""
 
 
 def reference_heightmaps(
@@ -36,20 +33,10 @@ def reference_heightmaps(
     cfg = cfg or CellConfig()
     world = build_world(product, plan, cfg)
     cell = Cell(world, cfg)
-    base = product.part(plan.base)
-    origin = np.array([*cfg.assembly_area, base.bbox_center[2] - base.bbox_min[2]])
     cell.move_to(camera_over(cell, cfg.assembly_area, REFERENCE_STANDOFF_M))
     refs = []
     for k in range(1, len(plan.steps)):
-        for j, step in enumerate(plan.steps):
-            adr = world.part_qadr[step.part]
-            if j < k:
-                world.data.qpos[adr : adr + 3] = origin + np.asarray(step.offset_from_base)
-            else:
-                world.data.qpos[adr : adr + 3] = (PARKED[0] + 0.06 * j, PARKED[1], 0.5)
-            world.data.qpos[adr + 3 : adr + 7] = (1.0, 0.0, 0.0, 0.0)
-        wake(world, 0)
-        mujoco.mj_forward(world.model, world.data)
+        stage_assembled(world, product, plan, cfg.assembly_area, steps=k)
         hm = heightmap(cell.capture_depth(), cfg.assembly_area, REFERENCE_CROP_M, pixels)
         refs.append(hm.data)
     cell.close()

@@ -10,7 +10,7 @@ import numpy as np
 from jigless.cad.plan import AssemblyPlan
 from jigless.cad.product import Product
 from jigless.sim.config import CellConfig
-from jigless.sim.randomize import wake
+from jigless.sim.staging import stage_assembled
 from jigless.sim.world import World, build_world
 
 
@@ -43,18 +43,7 @@ def render_world(
 def render_assembled(product: Product, plan: AssemblyPlan, cfg: CellConfig) -> bytes:
     """A PNG of the product in its CAD assembly at the assembly area (what a completed trial builds)."""
     world = build_world(product, plan, cfg)
+    stage_assembled(world, product, plan, cfg.assembly_area)
     base = product.part(plan.base)
-    for step in plan.steps:
-        adr = world.part_qadr[step.part]
-        off = np.asarray(step.offset_from_base)
-        z0 = base.bbox_center[2] - base.bbox_min[2]
-        world.data.qpos[adr : adr + 3] = (
-            cfg.assembly_area[0] + off[0],
-            cfg.assembly_area[1] + off[1],
-            z0 + off[2],
-        )
-        world.data.qpos[adr + 3 : adr + 7] = (1, 0, 0, 0)
-    wake(world, 0)
-    mujoco.mj_forward(world.model, world.data)
     top = max(p.bbox_max[2] for p in product.parts) - base.bbox_min[2]
     return render_world(world, (cfg.assembly_area[0], cfg.assembly_area[1], 0.5 * top))

@@ -1,0 +1,40 @@
+"""Staging scenes by hand: parts put at chosen poses, for pictures, training data and physics tests.
+
+This is scene set-up, not sensing: skills never call it. It is where training-data generators and the
+report place parts (as a randomiser does), so nothing outside ``jigless.sim`` writes simulator state.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from jigless.cad.plan import AssemblyPlan
+from jigless.cad.product import Product
+from jigless.sim.randomize import wake
+from jigless.sim.world import World
+
+PARK_AT = (0.2, -0.45, 0.5)
+"""Where staged-away parts wait, out of the cell's cameras' view (x, y, z) [m]."""
+
+
+def stage_assembled(
+    world: World, product: Product, plan: AssemblyPlan, at: tuple[float, float], steps: int | None = None
+) -> None:
+    """Put the first ``steps`` parts of the plan (all by default) at their CAD poses with the base at ``at``
+    (x, y) [m] on the table, upright; park the rest out of view."""
+    base = product.part(plan.base)
+    origin = np.array([at[0], at[1], base.bbox_center[2] - base.bbox_min[2]])
+    n = len(plan.steps) if steps is None else steps
+    d = world.data
+    for j, step in enumerate(plan.steps):
+        adr = world.part_qadr[step.part]
+        if j < n:
+            d.qpos[adr : adr + 3] = origin + np.asarray(step.offset_from_base)
+        else:
+            d.qpos[adr : adr + 3] = (PARK_AT[0] + 0.06 * j, PARK_AT[1], PARK_AT[2])
+        d.qpos[adr + 3 : adr + 7] = (1.0, 0.0, 0.0, 0.0)
+        dof = world.model.jnt_dofadr[world.model.body_jntadr[world.part_body[step.part]]]
+        d.qvel[dof : dof + 6] = 0.0
+    wake(world, 0)
+    mujoco.mj_forward(world.model, d)
