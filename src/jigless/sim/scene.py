@@ -223,7 +223,7 @@ def _add_lip(
         )
         seg.explicitinertial = True
         seg.mass = LIP_SEGMENT_MASS
-        seg.inertia = [1e-9, 1e-9, 1e-9]
+        seg.inertia = [1e-8, 1e-8, 1e-8]
         j = seg.add_joint(
             name=f"{part.name}_lip{idx}_flex",
             type=mujoco.mjtJoint.mjJNT_SLIDE,
