@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import cadquery as cq
 
-from jigless.samples.stack4 import _turned
+from jigless.samples.turned import stacked_assembly, turned
 
 
 @dataclass(frozen=True)
@@ -39,22 +39,13 @@ def build_peghole(p: PegHoleParams) -> cq.Assembly:
     profile = [(0.0, 0.0), (p.block_radius, 0.0), (p.block_radius, h)]
     profile += [(rb + c, h), (rb, h - c)] if c > 0 else [(rb, h)]
     profile += [(rb, h - p.bore_depth), (0.0, h - p.bore_depth)]
-    block = _turned(profile)
+    block = turned(profile)
     rp = 0.5 * p.diameter
-    peg = _turned([(0.0, 0.0), (rp, 0.0), (rp, p.peg_length), (0.0, p.peg_length)])
+    peg = turned([(0.0, 0.0), (rp, 0.0), (rp, p.peg_length), (0.0, p.peg_length)])
 
-    def mat(part: str) -> cq.Material:
-        return cq.Material(
-            p.material,
-            description=f"{p.material} {part}",
-            density=p.density_kg_m3 / 1000.0,
-            densityUnit="g/cm^3",
-        )
-
-    assy = cq.Assembly(name="peghole")
-    assy.add(block, name="block", material=mat("block"), loc=cq.Location((0, 0, 0)))
-    assy.add(peg, name="peg", material=mat("peg"), loc=cq.Location((0, 0, h - p.depth)))
-    return assy
+    return stacked_assembly(
+        "peghole", [("block", block, 0.0), ("peg", peg, h - p.depth)], p.material, p.density_kg_m3
+    )
 
 
 PEGHOLE_VARIANTS: dict[str, PegHoleParams] = {

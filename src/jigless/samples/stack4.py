@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import cadquery as cq
 
+from jigless.samples.turned import stacked_assembly, turned
+
 
 @dataclass(frozen=True)
 class Stack4Params:
@@ -49,19 +51,6 @@ def _shaft_into_top(p: Stack4Params) -> float:
     return p.shaft_bottom_z + p.shaft_length - p.top_bottom_z
 
 
-def _turned(profile: list[tuple[float, float]]) -> cq.Solid:
-    """A turned part: the closed (radius, z) profile [mm] revolved about the z axis.
-
-    Revolving (rather than drilling and chamfering) gives one clean solid, and OpenCASCADE's STEP writer
-    keeps the material of such solids (it drops it on boolean results).
-    """
-    wp = cq.Workplane("XZ").polyline(profile).close().revolve(360, (0, 0, 0), (0, 1, 0))
-    solid = wp.val()
-    if not isinstance(solid, cq.Solid):
-        raise TypeError("revolving a closed profile gave no solid")
-    return solid
-
-
 def build_stack4(p: Stack4Params) -> cq.Assembly:
     """The assembled product as a CadQuery assembly, parts named bottom, shaft, spring, top."""
     into_top = _shaft_into_top(p)
@@ -69,7 +58,7 @@ def build_stack4(p: Stack4Params) -> cq.Assembly:
         raise ValueError("the shaft must end inside the top")
     r_snap = p.shaft_radius - p.interference
     c = p.shaft_chamfer
-    bottom = _turned(
+    bottom = turned(
         [
             (0, 0),
             (p.bottom_radius, 0),
@@ -79,7 +68,7 @@ def build_stack4(p: Stack4Params) -> cq.Assembly:
             (0, p.bottom_height - p.bottom_hole_depth),
         ]
     )
-    shaft = _turned(
+    shaft = turned(
         [
             (0, 0),
             (p.shaft_radius - c, 0),
@@ -90,7 +79,7 @@ def build_stack4(p: Stack4Params) -> cq.Assembly:
         ]
     )
     r_in = p.shaft_radius + p.clearance
-    spring = _turned(
+    spring = turned(
         [
             (r_in, 0),
             (p.spring_outer_radius, 0),
@@ -98,7 +87,7 @@ def build_stack4(p: Stack4Params) -> cq.Assembly:
             (r_in, p.spring_height),
         ]
     )
-    top = _turned(
+    top = turned(
         [
             (0, into_top),
             (r_snap, into_top),
@@ -109,21 +98,17 @@ def build_stack4(p: Stack4Params) -> cq.Assembly:
         ]
     )
 
-    def mat(part: str) -> cq.Material:
-        # OpenCASCADE's STEP writer attaches equal material objects to one part only: make each distinct.
-        return cq.Material(
-            p.material,
-            description=f"{p.material} {part}",
-            density=p.density_kg_m3 / 1000.0,
-            densityUnit="g/cm^3",
-        )
-
-    assy = cq.Assembly(name="stack4")
-    assy.add(bottom, name="bottom", material=mat("bottom"), loc=cq.Location((0, 0, 0)))
-    assy.add(shaft, name="shaft", material=mat("shaft"), loc=cq.Location((0, 0, p.shaft_bottom_z)))
-    assy.add(spring, name="spring", material=mat("spring"), loc=cq.Location((0, 0, p.spring_bottom_z)))
-    assy.add(top, name="top", material=mat("top"), loc=cq.Location((0, 0, p.top_bottom_z)))
-    return assy
+    return stacked_assembly(
+        "stack4",
+        [
+            ("bottom", bottom, 0.0),
+            ("shaft", shaft, p.shaft_bottom_z),
+            ("spring", spring, p.spring_bottom_z),
+            ("top", top, p.top_bottom_z),
+        ],
+        p.material,
+        p.density_kg_m3,
+    )
 
 
 STACK4_PLASTIC = Stack4Params()
