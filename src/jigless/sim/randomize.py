@@ -53,3 +53,18 @@ def wake(world: World, body: int) -> None:
     m.opt.enableflags &= ~flag
     mujoco.mj_forward(m, d)
     m.opt.enableflags |= was
+
+
+def draw_insertion_conditions(
+    rng: np.random.Generator, max_deviation_m: float = 0.015, max_angle_rad: float = math.radians(8.0)
+) -> tuple[tuple[float, float], float, float]:
+    """Seed 001 Table 2 initial conditions: a centre-distance deviation (dx, dy) [m] of magnitude uniform in
+    [0, ``max_deviation_m``] in a uniform direction, a shaft angle uniform in [0, ``max_angle_rad``], and the
+    azimuth [rad] of the axis it tilts about."""
+    mag = rng.uniform(0.0, max_deviation_m)
+    direction = rng.uniform(0.0, 2 * math.pi)
+    return (
+        (mag * math.cos(direction), mag * math.sin(direction)),
+        rng.uniform(0.0, max_angle_rad),
+        rng.uniform(0.0, 2 * math.pi),
+    )
