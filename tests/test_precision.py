@@ -10,7 +10,8 @@ from jigless.cad import JointType, analyze, read_step
 from jigless.samples import export_sample
 from jigless.samples.peghole import PEGHOLE_VARIANTS
 from jigless.sim.config import precision_cell
-from jigless.sim.randomize import wake
+from jigless.sim.randomize import refresh
+from jigless.sim.staging import stage_assembled
 from jigless.sim.world import build_world
 
 
@@ -23,16 +24,9 @@ def peghole(request, tmp_path_factory):
 
 def _seat(world, product, plan, lift=0.0):
     """Put the block at the assembly area and the peg at its CAD pose in it (``lift`` [m] higher)."""
-    base = product.part(plan.base)
-    origin = np.array([0.5, 0.1, base.bbox_center[2] - base.bbox_min[2]])
-    for step in plan.steps:
-        adr = world.part_qadr[step.part]
-        world.data.qpos[adr : adr + 3] = (
-            origin + np.asarray(step.offset_from_base) + (0, 0, lift if step.index else 0)
-        )
-        world.data.qpos[adr + 3 : adr + 7] = (1, 0, 0, 0)
-    wake(world, 0)
-    mujoco.mj_forward(world.model, world.data)
+    stage_assembled(world, product, plan, precision_cell().assembly_area)
+    world.data.qpos[world.part_qadr["peg"] + 2] += lift
+    refresh(world)
 
 
 def _penetrates(world, a, b):

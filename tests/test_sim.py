@@ -7,7 +7,8 @@ import pytest
 from jigless.pose import Pose, axis_angle_quat, quat_angle, quat_mul
 from jigless.sim.cell import Cell, tool_down
 from jigless.sim.config import CellConfig
-from jigless.sim.randomize import wake
+from jigless.sim.randomize import refresh
+from jigless.sim.staging import stage_assembled
 from jigless.sim.world import build_world
 
 
@@ -65,7 +66,7 @@ def _robot_push_shaft(product, plan, force):
     base = product.part(plan.base)
     adr = w.part_qadr[plan.base]
     w.data.qpos[adr : adr + 3] = (*cfg.assembly_area, base.bbox_center[2] - base.bbox_min[2] + 1e-4)
-    wake(w, 0)
+    refresh(w)
     cell.wait(0.2)
     kn = knowledge_for(product, plan, w, cfg)
     step = plan.steps[1]
@@ -97,17 +98,10 @@ def test_peg_in_hole_needs_no_force(plastic):
     product, plan = plastic
     cfg = CellConfig()
     w = build_world(product, plan, cfg)
-    base = product.part(plan.base)
-    z0 = base.bbox_center[2] - base.bbox_min[2]
-    origin = np.array([*cfg.assembly_area, z0])
-    for step in plan.steps[:2]:
-        adr = w.part_qadr[step.part]
-        w.data.qpos[adr : adr + 3] = origin + np.asarray(step.offset_from_base)
-        w.data.qpos[adr + 3 : adr + 7] = (1, 0, 0, 0)
+    stage_assembled(w, product, plan, cfg.assembly_area, steps=3)  # bottom, shaft and the spring in place
     spring = plan.steps[2]
-    adr = w.part_qadr[spring.part]
-    w.data.qpos[adr : adr + 3] = origin + np.asarray(spring.offset_from_base) + (0, 0, 0.02)
-    wake(w, 0)
+    w.data.qpos[w.part_qadr[spring.part] + 2] += 0.02  # ... then lifted 2 cm: it must slide home alone
+    refresh(w)
     for _ in range(int(1.0 / w.model.opt.timestep)):
         mujoco.mj_step(w.model, w.data)
     rel = w.data.xpos[w.part_body[spring.part]] - w.data.xpos[w.part_body[plan.base]]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import platform
 import time
+from collections.abc import Callable
 from typing import Any
 
 import mujoco
@@ -45,40 +46,35 @@ def sim_speed(product_path: str, repeats: int = 5, cfg: CellConfig | None = None
     sub = cfg.control.control_substeps
     state = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
     mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    t_cell, t_raw = [], []
-    for _ in range(repeats):
-        mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        t0 = time.perf_counter()
-        cell._run(traj)  # the Cell's control loop, exactly as moves use it
-        t_cell.append(time.perf_counter() - t0)
-        mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        t0 = time.perf_counter()
+
+    def timed(loop: Callable[[], None]) -> float:
+        """Median wall time [s] of ``loop`` over the repeats, each from the same saved state."""
+        times = []
+        for _ in range(repeats):
+            mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+            t0 = time.perf_counter()
+            loop()
+            times.append(time.perf_counter() - t0)
+        return float(np.median(times))
+
+    def raw() -> None:
         for _k in range(len(traj)):
             mujoco.mj_step(m, d, sub)
-        t_raw.append(time.perf_counter() - t0)
-    # Cartesian impedance: the control law is evaluated in Python once per control step
-    imp = cell._imp
-    t_imp, t_raw2 = [], []
-    for _ in range(repeats):
-        mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        imp.set_target(a)
-        imp.engage()
-        t0 = time.perf_counter()
+
+    def impedance() -> None:  # the control law is evaluated in Python once per control step
         for _k in range(len(traj)):
             imp.compute()
             mujoco.mj_step(m, d, sub)
-        t_imp.append(time.perf_counter() - t0)
-        mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        t0 = time.perf_counter()
-        for _k in range(len(traj)):
-            mujoco.mj_step(m, d, sub)
-        t_raw2.append(time.perf_counter() - t0)
+
+    tc, tr = timed(lambda: cell._run(traj)), timed(raw)  # the Cell's control loop, as moves use it
+    imp = cell._imp
+    imp.set_target(a)
+    imp.engage()
+    ti, tr2 = timed(impedance), timed(raw)
     cell._joint_mode.engage()
     # a whole trial: skills, IK, rendering and contact-rich insertion included
     trial = run_trial(TrialConfig(product_path), seed=0)
     sim_s = len(traj) * sub * m.opt.timestep
-    tc, tr = float(np.median(t_cell)), float(np.median(t_raw))
-    ti, tr2 = float(np.median(t_imp)), float(np.median(t_raw2))
     return {
         "machine": f"{platform.node()} {platform.processor() or platform.machine()}, {os.cpu_count()} cpus",
         "pinned_to_one_core": pinned,

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -38,13 +37,6 @@ def run_campaign(cfg: TrialConfig, trials: int, seed: int, workers: int = 1) -> 
         return
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
         yield from pool.map(_one, jobs)
-
-
-@dataclass(frozen=True)
-class Summary:
-    """Figures in the layout of seed 000 Table II (rates in [0, 1])."""
-
-    data: dict[str, Any]
 
 
 def summarize(
@@ -79,13 +71,12 @@ def write_json(path: Path, obj: Any) -> None:
     tmp.replace(path)
 
 
-def append_jsonl(path: Path, obj: Any, flush: Callable[[], None] | None = None) -> None:
+def append_jsonl(path: Path, obj: Any) -> None:
+    """Append one record and make it durable before returning (an interrupted run keeps it)."""
     with path.open("a") as f:
         f.write(json.dumps(obj, sort_keys=True) + "\n")
         f.flush()
         os.fsync(f.fileno())
-    if flush:
-        flush()
 
 
 def summary_from_run_dir(run_dir: Path) -> dict[str, Any]:

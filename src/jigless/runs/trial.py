@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import math
 import time
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
@@ -154,7 +153,3 @@ def run_trial(config: TrialConfig, seed: int, index: int = 0) -> TrialResult:
         error,
         round(time.perf_counter() - t_wall, 3),
     )
-
-
-def displacement_norm(r: TrialResult) -> float:
-    return math.hypot(*r.displacement_m)

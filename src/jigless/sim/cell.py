@@ -315,7 +315,8 @@ class Cell:
         for i in range(n_total):
             imp.target_p[:] = targets[i]
             if sense:
-                f_world = self._sensor_rot() @ self._ft.contact(self._raw_wrench(), self._sensor_rot())[:3]
+                rot = self._sensor_rot()
+                f_world = rot @ self._ft.contact(self._raw_wrench(), rot)[:3]
                 f2 = float(f_world @ f_world)
                 max_f2 = max(max_f2, f2)
                 if f2 > limit2:

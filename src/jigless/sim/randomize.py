@@ -39,14 +39,12 @@ def displace_part(world: World, part: str, dxy: tuple[float, float]) -> None:
     world.data.qpos[adr] += dxy[0]
     world.data.qpos[adr + 1] += dxy[1]
     world.data.qvel[dof : dof + 6] = 0.0
-    wake(world, body)
-    mujoco.mj_forward(world.model, world.data)
+    refresh(world)
 
 
-def wake(world: World, body: int) -> None:
-    """Make a pose set by hand take effect even if ``body`` sleeps: step once with sleeping disabled, which
-    wakes every tree, then allow sleeping again."""
-    del body
+def refresh(world: World) -> None:
+    """Make poses set by hand take effect, sleeping bodies included: one forward pass with sleeping
+    disabled (which wakes every tree), then sleeping allowed again."""
     m, d = world.model, world.data
     flag = int(mujoco.mjtEnableBit.mjENBL_SLEEP)
     was = m.opt.enableflags & flag

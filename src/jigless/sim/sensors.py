@@ -38,7 +38,7 @@ class DepthImage:
 
 @dataclass(frozen=True)
 class Wrench:
-    """Force [N] and torque [N·m] in the tool frame, as the wrist sensor reads them (minus its tare)."""
+    """A contact wrench: force [N] and torque [N·m] (see ``Cell.wrench`` for frames and compensation)."""
 
     force: tuple[float, float, float]
     torque: tuple[float, float, float]

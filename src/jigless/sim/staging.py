@@ -6,12 +6,11 @@ report place parts (as a randomiser does), so nothing outside ``jigless.sim`` wr
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 from jigless.cad.plan import AssemblyPlan
 from jigless.cad.product import Product
-from jigless.sim.randomize import wake
+from jigless.sim.randomize import refresh
 from jigless.sim.world import World
 
 PARK_AT = (0.2, -0.45, 0.5)
@@ -36,5 +35,4 @@ def stage_assembled(
         d.qpos[adr + 3 : adr + 7] = (1.0, 0.0, 0.0, 0.0)
         dof = world.model.jnt_dofadr[world.model.body_jntadr[world.part_body[step.part]]]
         d.qvel[dof : dof + 6] = 0.0
-    wake(world, 0)
-    mujoco.mj_forward(world.model, d)
+    refresh(world)
