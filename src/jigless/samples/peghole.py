@@ -23,7 +23,7 @@ class PegHoleParams:
     depth: float = 21.0
     chamfer: float = 1.0
     bore_depth: float = 25.0
-    peg_length: float = 60.0
+    peg_length: float = 100.0
     block_radius: float = 40.0
     block_height: float = 30.0
     material: str = "steel"

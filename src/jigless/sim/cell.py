@@ -9,6 +9,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -58,11 +59,17 @@ class MotionResult:
     """reached: whether the goal was reached; duration_s: simulated time taken [s]; max_force_n: the largest
     contact force seen (compliant moves) [N]; aborted: the force limit stopped the move."""
 
+
     reached: bool
     duration_s: float
     max_force_n: float = 0.0
     aborted: bool = False
+    stopped: bool = False
+    """A guard ended the move (its condition was met)."""
 
+
+Guard = Callable[[NDArray[np.float64], NDArray[np.float64]], bool]
+"""A stop condition of a compliant move: (tool-frame wrench (6,), TCP position (3,)) -> stop now."""
 
 _IK_CACHE: dict[tuple[object, ...], ArmIK] = {}
 
@@ -99,6 +106,8 @@ class Cell:
         self._q_low = self._m.jnt_range[jnt, 0].copy()
         self._q_high = self._m.jnt_range[jnt, 1].copy()
         self._ft = _wrist_ft(self._m, self._d, world)
+        self._jac_p = np.zeros((3, self._m.nv))
+        self._zero6 = np.zeros(6)
         self._renderer: mujoco.Renderer | None = None
         self._raycast = os.environ.get("JIGLESS_DEPTH", "").lower() == "raycast"
         self._rays: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
@@ -208,15 +217,31 @@ class Cell:
         if bad:
             raise SimulationError(f"MuJoCo warning(s) {bad} at t={self.time:.3f} s")
 
+    def _payload_offset(self) -> NDArray[np.float64]:
+        """Joint-command offset [rad] that makes the position servos carry the declared payload's weight
+        (τ = Jᵀ·m·g at its centre of mass, divided by the servo gains), so a held part does not sag."""
+        pl = self._ft.payload
+        if pl.mass == 0.0:
+            return self._zero6
+        m, d = self._m, self._d
+        rot = self._sensor_rot()
+        point = d.site_xpos[self._w.ft_site] + rot @ np.asarray(pl.com)
+        mujoco.mj_jac(m, d, self._jac_p, None, point, int(m.site_bodyid[self._w.tcp_site]))
+        tau = -self._jac_p[:, self._dof].T @ (pl.mass * self._ft.gravity)
+        return np.asarray(tau / self._joint_mode.kp)
+
     def _run(self, traj: NDArray[np.float64]) -> None:
         m, d, act, sub = self._m, self._d, self._act, self._sub
-        for row in traj:
-            d.ctrl[act] = row
+        off = self._payload_offset()
+        for k, row in enumerate(traj):
+            if k % 10 == 0 and off is not self._zero6:
+                off = self._payload_offset()
+            d.ctrl[act] = row + off
             mujoco.mj_step(m, d, sub)
 
     def _settle(self, goal: NDArray[np.float64]) -> bool:
         m, d, sub = self._m, self._d, self._sub
-        d.ctrl[self._act] = goal
+        d.ctrl[self._act] = goal + self._payload_offset()
         t_end = d.time + SETTLE_MAX_S
         while d.time < t_end:
             if np.max(np.abs(d.qpos[self._q] - goal)) < SETTLE_TOL_RAD:
@@ -276,17 +301,26 @@ class Cell:
         force: tuple[float, float, float] = (0.0, 0.0, 0.0),
         speed_mps: float = 0.03,
         timeout_s: float = 3.0,
-        stiffness: tuple[float, float] | None = None,
+        stiffness: tuple[float | tuple[float, float, float], float] | None = None,
         stop_tol_m: float = 3e-4,
         admittance: Admittance | None = None,
         force_limit_n: float | None = None,
+        guard: Guard | None = None,
+        trace: list[NDArray[np.float64]] | None = None,
+        path: NDArray[np.float64] | None = None,
     ) -> MotionResult:
         """Move the TCP towards ``pose`` under Cartesian impedance, pushing with ``force`` [N] (world frame)
         on top; stops when within ``stop_tol_m`` [m] of the goal or after ``timeout_s`` [s].
 
         With ``admittance``, the gravity-compensated contact force shifts the reference each control step
         (the tool gives way). With ``force_limit_n``, the move is aborted as soon as the contact force
-        exceeds it (seed 001 §5: 50 N ends a trial as a failure).
+        exceeds it (seed 001 §5: 50 N ends a trial as a failure). A ``guard`` sees the contact wrench in the
+        tool frame (force [N], torque about the TCP [N·m]) and the TCP position [m] each control step and
+        ends the move when it returns True (a guarded move: "descend until N_Z > F_Z"). With ``trace``, one
+        row (time [s], TCP x, y, z [m], tool-frame wrench) is appended per control step. With ``path``
+        (k×3 TCP positions [m], world), the reference runs through those points at ``speed_mps`` and ends
+        at their last one (``pose`` then gives the orientation only); ``stiffness`` may give one
+        translational stiffness per world axis [N/m].
         """
         t0 = self.time
         start = self.tool_pose()
@@ -294,20 +328,31 @@ class Cell:
         k = stiffness or self.cfg.control.cart_stiffness
         imp.set_stiffness(k[0], k[1])
         imp.engage()
-        goal = pose.p
-        dist = float(np.linalg.norm(goal - start.p))
+        way = np.vstack([start.p, pose.p if path is None else np.asarray(path, dtype=float)])
+        goal = way[-1]
+        seg = np.linalg.norm(np.diff(way, axis=0), axis=1)
+        arc = np.concatenate([[0.0], np.cumsum(seg)])
+        dist = float(arc[-1])
         n_ramp = max(1, math.ceil(max(dist / speed_mps, 0.05) / self.control_dt))
         n_total = n_ramp + math.ceil(timeout_s / self.control_dt)
         # the whole reference, precomputed: the loop below only copies rows (no allocation per step)
         s = np.minimum(1.0, np.arange(1, n_total + 1) / n_ramp)
-        targets = start.p + s[:, None] * (goal - start.p)
+        if dist > 0:
+            targets = np.stack([np.interp(s * dist, arc, way[:, k]) for k in range(3)], axis=1)
+        else:
+            targets = np.repeat(goal[None, :], n_total, axis=0)
         pushes = np.array(force)[None, :] * np.minimum(1.0, 2.0 * s)[:, None]
-        imp.set_target(pose)
+        # the controller carries the declared payload's weight (as a robot controller with its payload set
+        # does), so the push is what the contact feels
+        pushes[:, 2] -= self._ft.payload.mass * float(self._ft.gravity[2])
+        imp.set_target(Pose.from_arrays(goal, pose.q))
         m, d, sub, site = self._m, self._d, self._sub, self._w.tcp_site
         err = np.empty(3)
         tol2 = stop_tol_m * stop_tol_m
         reached = aborted = False
-        sense = admittance is not None or force_limit_n is not None
+        sense = admittance is not None or force_limit_n is not None or guard is not None or trace is not None
+        stopped = False
+        w_tool = np.empty(6)
         limit2 = (force_limit_n or math.inf) ** 2
         max_f2 = 0.0
         if admittance is not None:
@@ -316,11 +361,17 @@ class Cell:
             imp.target_p[:] = targets[i]
             if sense:
                 rot = self._sensor_rot()
-                f_world = rot @ self._ft.contact(self._raw_wrench(), rot)[:3]
+                w_tool[:] = self._ft.to_tool(self._ft.contact(self._raw_wrench(), rot))
+                f_world = rot @ w_tool[:3]
                 f2 = float(f_world @ f_world)
                 max_f2 = max(max_f2, f2)
                 if f2 > limit2:
                     aborted = True
+                    break
+                if trace is not None:
+                    trace.append(np.concatenate([[d.time], d.site_xpos[site], w_tool]))
+                if guard is not None and guard(w_tool, d.site_xpos[site]):
+                    stopped = True
                     break
                 if admittance is not None:
                     imp.target_p += admittance.update(f_world, self.control_dt)
@@ -335,9 +386,9 @@ class Cell:
         # hand back to joint control where the arm now is
         q = d.qpos[self._q].copy()
         self._joint_mode.engage()
-        d.ctrl[self._act] = q
+        d.ctrl[self._act] = q + self._payload_offset()
         self._check()
-        return MotionResult(reached, self.time - t0, math.sqrt(max_f2), aborted)
+        return MotionResult(reached, self.time - t0, math.sqrt(max_f2), aborted, stopped)
 
     def _jaws(self, target: float) -> MotionResult:
         """Drive the jaw command to ``target`` (finger travel [m]) at :data:`JAW_SPEED_MPS`, then hold."""

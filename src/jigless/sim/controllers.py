@@ -74,7 +74,10 @@ class CartesianImpedance:
         self._j = np.zeros((6, len(dof)))
         self._e = np.zeros(6)
 
-    def set_stiffness(self, translational: NDArray[np.float64] | float, rotational: float) -> None:
+    def set_stiffness(
+        self, translational: NDArray[np.float64] | tuple[float, float, float] | float, rotational: float
+    ) -> None:
+        """Translational [N/m] (one value or one per world axis) and rotational [N·m/rad] stiffness."""
         self.kp[:3] = translational
         self.kp[3:] = rotational
         self.kd[:] = 2.0 * np.sqrt(self.kp) * np.array([3.0, 3.0, 3.0, 0.5, 0.5, 0.5])

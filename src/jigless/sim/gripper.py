@@ -16,6 +16,8 @@ PAD_HALF = (0.004, 0.011, 0.018)
 """Half sizes of a finger pad (thickness along closing, width, height) [m]."""
 PALM_HALF = (0.05, 0.03, 0.025)
 """Half sizes of the palm box; the palm ends 80 mm above the TCP, so long shafts fit between the fingers."""
+PALM_CLEAR_M = TCP_OFFSET_M - (0.02 + 2 * PALM_HALF[2]) - 0.005
+"""How far a held part may reach above the TCP and stay 5 mm clear of the palm [m]."""
 FINGER_KP = 50000.0
 """Finger position gain [N/m]: stiff, so that a closed jaw saturates at the grip force."""
 FINGER_KD = 150.0

@@ -6,6 +6,9 @@ report place parts (as a randomiser does), so nothing outside ``jigless.sim`` wr
 
 from __future__ import annotations
 
+import math
+
+import mujoco
 import numpy as np
 
 from jigless.cad.plan import AssemblyPlan
@@ -35,4 +38,37 @@ def stage_assembled(
         d.qpos[adr + 3 : adr + 7] = (1.0, 0.0, 0.0, 0.0)
         dof = world.model.jnt_dofadr[world.model.body_jntadr[world.part_body[step.part]]]
         d.qvel[dof : dof + 6] = 0.0
+    refresh(world)
+
+
+def hold_in_gripper(
+    world: World,
+    part: str,
+    length_m: float,
+    diameter_m: float,
+    grasp_from_bottom_m: float,
+    tilt_rad: float,
+    stroke_m: float,
+) -> None:
+    """Put the round ``part`` (its body origin at its centre) between the open jaws as if just grasped: its
+    axis through the TCP, its bottom ``grasp_from_bottom_m`` [m] below the TCP along the axis, tilted by
+    ``tilt_rad`` [rad] about the jaws' closing axis (tool x; the only axis a parallel gripper lets a
+    cylinder turn about), the jaws (``stroke_m`` fully open [m]) closed onto it. Call ``Cell.grip()`` next to load the grasp."""
+    m, d = world.model, world.data
+    mujoco.mj_kinematics(m, d)
+    rot = d.site_xmat[world.tcp_site].reshape(3, 3)
+    tcp = d.site_xpos[world.tcp_site].copy()
+    # the part's axis, bottom to top, in the tool frame (tool z points down, away from the flange)
+    up_tool = np.array([0.0, math.sin(tilt_rad), -math.cos(tilt_rad)])
+    up = rot @ up_tool
+    adr = world.part_qadr[part]
+    d.qpos[adr : adr + 3] = tcp + up * (0.5 * length_m - grasp_from_bottom_m)
+    quat = np.zeros(4)
+    mujoco.mju_quatZ2Vec(quat, up)
+    d.qpos[adr + 3 : adr + 7] = quat
+    dof = m.jnt_dofadr[m.body_jntadr[world.part_body[part]]]
+    d.qvel[dof : dof + 6] = 0.0
+    travel = 0.5 * (stroke_m - diameter_m)
+    d.qpos[world.finger_qadr] = travel - 2e-4  # a touch of pad preload: the grip holds at once
+    d.ctrl[world.grip_act] = travel
     refresh(world)

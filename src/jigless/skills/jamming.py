@@ -38,6 +38,8 @@ def jam_increments(
     """Equation (15): the vertical Δh and horizontal Δl [m] moves that keep a two-point jam while the tilt
     goes from α to α + Δα [rad]; ``lever_m`` is H, the distance from the contact to the rotation centre."""
     a1 = alpha + d_alpha
+    if a1 <= 0.0 or alpha <= 0.0:
+        raise ValueError("equation (15) needs tilts above zero (the two-point depth is infinite at 0)")
     dh = (hole_d - shaft_d * math.cos(a1)) / math.sin(a1) - (hole_d - shaft_d * math.cos(alpha)) / math.sin(
         alpha
     )

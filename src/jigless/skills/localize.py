@@ -40,10 +40,11 @@ def top_centroid(
     return float(c[0]), float(c[1]), n
 
 
-def camera_over(cell: Cell, xy: tuple[float, float], height: float) -> Pose:
-    """The TCP pose (tool down) that puts the wrist camera at ``height`` [m] straight above ``xy``."""
+def camera_over(cell: Cell, xy: tuple[float, float], height: float, yaw: float = 0.0) -> Pose:
+    """The TCP pose (tool down, turned by ``yaw`` [rad]) that puts the wrist camera at ``height`` [m]
+    straight above ``xy``."""
     cam = cell.camera_in_tool()
-    tool = Pose.from_arrays((0, 0, 0), tool_down())
+    tool = Pose.from_arrays((0, 0, 0), tool_down(yaw))
     off = tool.rotation @ cam.p  # camera position relative to the TCP, world axes
     return Pose.from_arrays((xy[0] - off[0], xy[1] - off[1], height - off[2]), tool.quat)
 
@@ -55,16 +56,19 @@ def locate(
     search_radius_m: float,
     face_radius_m: float,
     refine: int = 1,
+    yaw: float = 0.0,
+    standoff_m: float = SEARCH_STANDOFF_M,
 ) -> tuple[float, float] | None:
     """Reach over ``near_xy``, look within ``search_radius_m``, then look again centred over the estimate
-    (keeping points within ``face_radius_m`` + 6 mm of it); returns the top face's centre (x, y) [m], or None
+    (keeping points within ``face_radius_m`` + 6 mm of it), ``refine`` times, with the tool turned by ``yaw``
+    [rad] and the first look from ``standoff_m`` [m] above the top; returns the top face's centre (x, y) [m], or None
     if nothing is at ``top_z`` there."""
     xy = near_xy
     radius = search_radius_m
-    standoff = SEARCH_STANDOFF_M
+    standoff = standoff_m
     found: tuple[float, float] | None = None
     for _ in range(1 + refine):
-        cell.move_to(camera_over(cell, xy, top_z + standoff))
+        cell.move_to(camera_over(cell, xy, top_z + standoff, yaw))
         est = top_centroid(cell.capture_depth(), top_z, xy, radius)
         if est is None:
             return found
