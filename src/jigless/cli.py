@@ -322,6 +322,87 @@ def bench_sim_speed(
     out.print(t)
 
 
+@bench_app.command("insertion")
+def bench_insertion(
+    out_dir: Annotated[Path, typer.Option("--out", help="Run directory.")] = Path("runs/bench-insertion"),
+    trials: Annotated[int, typer.Option(min=1, help="Trials per strategy and sample.")] = 25,
+    seed: int = 1,
+    workers: Annotated[int, typer.Option(min=1)] = 2,
+    quick: Annotated[bool, typer.Option(help="3 trials per row: the same protocol, for tests.")] = False,
+) -> None:
+    """All insertion strategies on the same seeded trials, 0.21/0.10 mm clearance, with/without chamfer."""
+    from jigless.bench.insertion import format_rows, insertion_bench
+    from jigless.samples.peghole import PEGHOLE_VARIANTS
+    from jigless.skills.insertion import STRATEGIES
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    n = 3 if quick else trials
+    total = n * len(PEGHOLE_VARIANTS) * len(STRATEGIES)
+    t0 = time.perf_counter()
+    with _bar("insertion trials") as bar:
+        task = bar.add_task("trials", total=total)
+        summary = insertion_bench(out_dir, n, seed, workers, progress=lambda: bar.advance(task))
+    for line in format_rows(summary["rows"]):
+        out.print(line, highlight=False)
+    out.print(f"{total} trials in {time.perf_counter() - t0:.0f} s; results in {out_dir}")
+
+
+@bench_app.command("seed001")
+def bench_seed001(
+    out_dir: Annotated[Path, typer.Option("--out", help="Run directory.")] = Path("runs/bench-seed001"),
+    trials: Annotated[int, typer.Option(min=1, help="Seeded trials of the jamming strategy.")] = 50,
+    assemblies: Annotated[int, typer.Option(min=1, help="Assemblies per grasp in the comparison.")] = 500,
+    episodes: Annotated[int, typer.Option(min=1, help="Q-learning episodes of the grasp choice.")] = 120,
+    time_threshold: Annotated[float, typer.Option(help="r_AM's assembly-time threshold [s].")] = 7.6,
+    sample: str = "peghole-c021",
+    seed: int = 1,
+    workers: Annotated[int, typer.Option(min=1)] = 2,
+    quick: Annotated[bool, typer.Option(help="A reduced run of the same protocol, for tests.")] = False,
+) -> None:
+    """Seed 001 §5: success, completion time and peak force over 50 trials; learned vs naive grasp."""
+    from jigless.bench.seed001 import PAPER, seed001_bench
+    from jigless.learning.grasp_q import GraspQRun
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    if quick:
+        trials, assemblies, episodes = 6, 8, 8
+    q_run = GraspQRun(episodes=episodes, time_threshold_s=time_threshold)
+    t0 = time.perf_counter()
+    with _bar("seed001") as bar:
+        task = bar.add_task("trials", total=episodes + trials + 3 * assemblies)
+        summary = seed001_bench(
+            out_dir, sample, trials, assemblies, q_run, seed, workers, progress=lambda _w: bar.advance(task)
+        )
+    t = Table(title=f"seed 001 on {sample}: {trials} trials (paper in brackets)")
+    t.add_column("measure")
+    t.add_column("value", justify="right")
+    t.add_column("paper", justify="right")
+    t.add_row(
+        "success rate", f"{100 * summary['success_rate']:.1f} %", f"{100 * PAPER['success_rate']:.0f} %"
+    )
+    t.add_row("mean completion time", f"{summary['mean_completion_time_s']:.2f} s", "15.1 s")
+    t.add_row("mean max contact force", f"{summary['mean_max_force_n']:.2f} N", "14.8 N")
+    h = summary["total_time_h"]
+    t.add_row(
+        f"total time of {assemblies} assemblies",
+        f"learned {h['learned']:.3f} h, torque-min {h['torque_min']:.3f} h, naive {h['naive']:.3f} h",
+        "3.38 h vs 4.02 h",
+    )
+    t.add_row("efficiency gain (learned vs naive)", f"{100 * summary['efficiency_gain']:.1f} %", "15.9 %")
+    t.add_row(
+        "grasp: learned / torque-min / naive",
+        f"{1e3 * summary['grasp_learned_m']:.1f} / {1e3 * summary['grasp_torque_min_m']:.1f} / "
+        f"{1e3 * summary['grasp_naive_m']:.1f} mm",
+        "",
+    )
+    out.print(t)
+    out.print(f"{time.perf_counter() - t0:.0f} s; results in {out_dir}")
+
+
+def _bar(label: str) -> Progress:
+    return Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=err)
+
+
 def _fail(message: str) -> NoReturn:
     """One line on stderr (never wrapped), exit status 1."""
     sys.stderr.write("error: " + " ".join(message.split()) + "\n")

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -22,21 +22,36 @@ def trial_seed(seed: int, index: int) -> int:
     return seed * SEED_STRIDE + index
 
 
-def _one(args: tuple[TrialConfig, int, int]) -> TrialResult:
+J = TypeVar("J")
+R = TypeVar("R")
+
+
+def _init_worker() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def map_trials(fn: Callable[[J], R], jobs: Sequence[J], workers: int = 1) -> Iterator[R]:
+    """Yield ``fn(job)`` for every job in order, in ``workers`` spawned processes (``fn`` must be a
+    module-level function, jobs picklable)."""
+    if workers <= 1:
+        for j in jobs:
+            yield fn(j)
+        return
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=get_context("spawn"), initializer=_init_worker
+    ) as pool:
+        yield from pool.map(fn, jobs)
+
+
+def _one(args: tuple[TrialConfig, int, int]) -> TrialResult:
     cfg, seed, index = args
     return run_trial(cfg, seed, index)
 
 
 def run_campaign(cfg: TrialConfig, trials: int, seed: int, workers: int = 1) -> Iterator[TrialResult]:
     """Yield the results of ``trials`` trials in index order, run in ``workers`` spawned processes."""
-    jobs = [(cfg, trial_seed(seed, i), i) for i in range(trials)]
-    if workers <= 1:
-        for j in jobs:
-            yield _one(j)
-        return
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        yield from pool.map(_one, jobs)
+    _init_worker()
+    yield from map_trials(_one, [(cfg, trial_seed(seed, i), i) for i in range(trials)], workers)
 
 
 def summarize(

@@ -59,7 +59,6 @@ class MotionResult:
     """reached: whether the goal was reached; duration_s: simulated time taken [s]; max_force_n: the largest
     contact force seen (compliant moves) [N]; aborted: the force limit stopped the move."""
 
-
     reached: bool
     duration_s: float
     max_force_n: float = 0.0

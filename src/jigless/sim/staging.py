@@ -53,7 +53,8 @@ def hold_in_gripper(
     """Put the round ``part`` (its body origin at its centre) between the open jaws as if just grasped: its
     axis through the TCP, its bottom ``grasp_from_bottom_m`` [m] below the TCP along the axis, tilted by
     ``tilt_rad`` [rad] about the jaws' closing axis (tool x; the only axis a parallel gripper lets a
-    cylinder turn about), the jaws (``stroke_m`` fully open [m]) closed onto it. Call ``Cell.grip()`` next to load the grasp."""
+    cylinder turn about), the jaws (``stroke_m`` fully open [m]) closed onto it. ``Cell.grip()`` next
+    loads the grasp."""
     m, d = world.model, world.data
     mujoco.mj_kinematics(m, d)
     rot = d.site_xmat[world.tcp_site].reshape(3, 3)

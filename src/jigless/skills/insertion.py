@@ -1,29 +1,34 @@
 """Force-guided shaft–hole insertion strategies, behind the oracle wall (seed 001 §4; seed 003 §4.1).
 
 A strategy sees what a real cell sees: the wrist wrench (gravity-compensated, tool frame), the TCP pose from
-the kinematics, and what CAD and the cell layout say (:class:`InsertionTask`). It does not know where the hole
-really is (the block may lie up to centimetres off its nominal place) nor how the shaft sits in the jaws (it
-may be tilted about the jaws' closing axis).
+the kinematics, the wrist camera, and what CAD and the cell layout say (:class:`InsertionTask`). It does not
+know where the block really stands (up to centimetres off its nominal place) nor how the shaft sits in the
+jaws (tilted about the jaws' closing axis by up to 8°, and a little higher or lower than commanded).
 
-Every strategy shares the preparation of seed 001 Steps 1–2 — a prepared point above the nominal hole, the
-F/T sensor zeroed — preceded by finding the hole with the wrist camera and by a *tilt touch*: the shaft's rim
-is touched on the flat top face beside the hole, and the contact height and the centre of pressure of the contact give the shaft's tilt in the jaws and
-its protrusion below the TCP (see :func:`tilt_from_touch`); the tool is turned so that the shaft hangs
-plumb. The strategies then differ in how they find and enter the hole:
+Every strategy shares a preparation:
 
-- ``straight``: push down at the nominal hole (the baseline).
-- ``spiral``: touch down, then follow an Archimedean spiral while pressing until the shaft drops.
-- ``lissajous``: the same along a Lissajous curve in impedance mode (seed 003 Figure 8).
+1. *localise*: the block's top face in one wrist-camera depth image; its centre is the hole axis.
+2. *tilt touch*: the shaft's rim is touched on the flat top face beside the hole; the contact height and the
+   centre of pressure of the contact wrench give the shaft's tilt in the jaws and its protrusion below the
+   TCP (:func:`tilt_from_touch`), and the tool is turned so that the shaft hangs plumb.
+3. seed 001 Steps 1–2: a prepared point above the hole, the F/T sensor zeroed.
+
+They differ in how they enter the hole:
+
+- ``straight``: push down at the hole estimate under lateral admittance (the baseline).
+- ``spiral``: touch down; if the shaft did not drop, follow an Archimedean spiral pressing until it does.
+- ``lissajous``: the same along a Lissajous curve, in impedance mode (seed 003 Figure 8).
 - ``jamming``: seed 001 Steps 3–5: descend until the axial reading exceeds F_Z; translate along the
-  direction the contact points to while holding N_Z > F_Z until bidirectional jamming (the lateral moment
-  changes by more than ΔM_X,Y between control steps, or the shaft drops into the bore); record the depth h′
-  and compute the axis angle α (the two-point-contact relation behind equation 15); correct it and insert
-  under admittance until the depth exceeds h_z.
+  resultant lateral contact force (an admittance gives way to it) holding N_Z > F_Z until bidirectional
+  jamming — the lateral moment changes by more than ΔM_X,Y between control steps, or the pushed shaft stalls —
+  record the depth h′, compute the axis angle α from the two-point contact relation behind equation (15),
+  stand the shaft up along the jam curve of equation (15), and insert under admittance until h > h_z.
 
-The lateral force on a flat-bottomed shaft that rests on a face is friction, not geometry (measured here:
-under 0.1 N against 8 N of axial force), so "the direction of the resultant force at the end contact point"
-is taken from where the contact is: the centre of pressure M × F / |F|² of the wrench, and the shaft moves
-away from it, towards the side where it is unsupported — the hole.
+Why the tilt touch, which the paper does not have: without it, Step 4 needs the direction in which the tilted
+shaft must slide to reach its two-point jam, and neither the lateral force (friction-dominated on a face:
+< 0.1 N against 8 N axial) nor the centre of pressure of MuJoCo's face contacts gave it reliably in this cell
+(measured cosines to the true direction from −1 to 0.7). With the tilt corrected first, a residual jam is
+what Steps 4–5 resolve.
 """
 
 from __future__ import annotations
@@ -82,11 +87,10 @@ class InsertionParams:
         contact_force_n: F_Z, the axial reading that means contact [N].
         push_force_n: the axial force held while searching or translating (N_Z > F_Z) [N].
         lateral_speed_mps: speed of searches and of the Step-4 translation [m/s].
-        segment_m: the Step-4 translation is re-aimed along the lateral force every this far [m];
-        max_travel_m: it gives up after this far [m].
         unjam_step_deg: the jamming strategy stands the shaft up along the jam curve in steps of this [deg].
-        translate_s: longest Step-4 translation [s]; jam_min_depth_m: a moment jump counts as a jam only
-            with the shaft at least this deep [m].
+        translate_s: longest Step-4 translation [s]; jam_min_depth_m: a jam counts only with the shaft at
+            least this deep [m]; stall_m, stall_s: the shaft is also jammed when, pushed, it sinks less than
+            stall_m [m] in stall_s [s]; engaged_m: deeper than this without a jam, the shaft is aligned [m].
         jam_moment_change_nm: ΔM_X,Y, the change of the lateral moment between control steps that marks
             a bidirectional jam [N·m].
         drop_m: the shaft counts as in the hole once its bottom is this far below the entry face [m].
@@ -108,19 +112,18 @@ class InsertionParams:
         touch_force_n: axial force at which contacts are read [N]; press_rot_stiffness: rotational stiffness
             while reading [N·m/rad] (low, so the shaft's face settles on its support and the centre of
             pressure shows the support, not a residual tilt); press_s: how long a reading presses [s].
-        lateral_stop_n: a lateral contact force above this while translating means the shaft caught the
-            bore's edge (a jam) [N].
     """
 
     approach_speed_mps: float = 0.002
     contact_force_n: float = 3.0
     push_force_n: float = 6.0
     lateral_speed_mps: float = 0.01
-    segment_m: float = 0.001
-    max_travel_m: float = 0.02
     unjam_step_deg: float = 0.5
     translate_s: float = 2.0
-    jam_min_depth_m: float = 0.0005
+    jam_min_depth_m: float = 0.0015
+    stall_m: float = 0.0001
+    stall_s: float = 0.3
+    engaged_m: float = 0.006
     jam_moment_change_nm: float = 0.05
     drop_m: float = 0.0006
     done_fraction: float = 0.98
@@ -143,7 +146,6 @@ class InsertionParams:
     touch_force_n: float = 5.0
     press_rot_stiffness: float = 2.0
     press_s: float = 0.3
-    lateral_stop_n: float = 8.0
 
     def __post_init__(self) -> None:
         if self.push_force_n <= self.contact_force_n:
@@ -283,7 +285,9 @@ class _Run:
         self.info["protrusion_est_m"] = g
         self.g = g
         self.quat = quat_mul(self.quat, axis_angle_quat((1.0, 0.0, 0.0), phi))
-        self.note(self.cell.move_linear(self.tcp_at(spot, t.surface_z + SAFE_CLEARANCE_M), self.p.free_speed_mps))
+        self.note(
+            self.cell.move_linear(self.tcp_at(spot, t.surface_z + SAFE_CLEARANCE_M), self.p.free_speed_mps)
+        )
 
     # ---- the shared preparation: where the hole is ---------------------------------------------------
     def localise(self) -> None:
@@ -433,19 +437,18 @@ def _jamming(run: _Run) -> bool:
     equation (15), and the insertion goes on under admittance until the depth exceeds h_z."""
     t, p, cell = run.task, run.p, run.cell
     run.touch_down(run.hole, t.surface_z)  # Steps 1–3
-    surface, g, drop = t.surface_z, run.g, p.drop_m
-    prev: list[float] = []
+    surface, g = t.surface_z, run.g
     jam: list[float] = []
     dm = p.jam_moment_change_nm
 
+    stall = JamWatch(dm, p.stall_m, round(p.stall_s / cell.control_dt))
+
     def watch(w: NDArray[np.float64], x: NDArray[np.float64]) -> bool:
         depth = surface - (x[2] - g)
-        jump = bool(prev) and math.hypot(w[3] - prev[0], w[4] - prev[1]) > dm
-        prev[:] = [float(w[3]), float(w[4])]
-        if jump and depth > p.jam_min_depth_m:
+        if stall.update(w, depth) and depth > p.jam_min_depth_m:
             jam.append(depth)  # condition 2
             return True
-        return depth > 2 * drop
+        return depth > p.engaged_m
 
     adm = Admittance(mass=0.5, damping=p.admittance_damping, stiffness=0.0)
     adm.axes[:] = (1.0, 1.0, 0.0)
@@ -473,6 +476,39 @@ def _jamming(run: _Run) -> bool:
     return run.insert(cell.tool_pose().p[:2])
 
 
+class JamWatch:
+    """Bidirectional-jamming detection on a stream of samples: condition 2 (the lateral moment changes by
+    more than ``moment_change_nm`` [N·m] between samples) or a stall (the depth grows by less than
+    ``stall_m`` [m] over ``window`` samples while pushed)."""
+
+    def __init__(self, moment_change_nm: float, stall_m: float, window: int) -> None:
+        self.dm, self.stall_m, self.window = moment_change_nm, stall_m, max(1, window)
+        self.prev: tuple[float, float] | None = None
+        self.depths: list[float] = []
+
+    def update(self, wrench: NDArray[np.float64], depth: float) -> bool:
+        """Feed one sample (tool-frame wrench, depth [m]); True when it shows a jam."""
+        m = (float(wrench[3]), float(wrench[4]))
+        jump = self.prev is not None and math.hypot(m[0] - self.prev[0], m[1] - self.prev[1]) > self.dm
+        self.prev = m
+        self.depths.append(depth)
+        stalled = len(self.depths) > self.window and depth - self.depths[-1 - self.window] < self.stall_m
+        return jump or stalled
+
+
+def jam_in_trace(
+    trace: NDArray[np.float64], surface_z: float, protrusion_m: float, p: InsertionParams, dt: float
+) -> int | None:
+    """The first sample of a recorded compliant-move trace (rows: t, TCP x, y, z, tool wrench) at which the
+    jamming strategy would detect a jam, or None."""
+    watch = JamWatch(p.jam_moment_change_nm, p.stall_m, round(p.stall_s / dt))
+    for i, row in enumerate(trace):
+        depth = surface_z - (row[3] - protrusion_m)
+        if watch.update(row[4:10], depth) and depth > p.jam_min_depth_m:
+            return i
+    return None
+
+
 def _stand_up(run: _Run, alpha: float) -> None:
     """Turn a two-point-jammed shaft upright in steps, moving by equation (15)'s (Δh, Δl) each step under
     admittance; the sign comes from the jam's moment about the jaws' axis (the contacts push the shaft
@@ -488,7 +524,9 @@ def _stand_up(run: _Run, alpha: float) -> None:
     a_k = alpha
     for k in range(steps):
         a_next = alpha * (1.0 - (k + 1) / steps)
-        dh, dl = jam_increments(t.hole_d, t.shaft_d, max(run.g - run.depth(), 0.0), a_k, max(a_next, 1e-4) - a_k)
+        dh, dl = jam_increments(
+            t.hole_d, t.shaft_d, max(run.g - run.depth(), 0.0), a_k, max(a_next, 1e-4) - a_k
+        )
         run.quat = quat_mul(run.quat, axis_angle_quat((1.0, 0.0, 0.0), sign * (a_k - a_next)))
         a_k = a_next
         here = cell.tool_pose().p
@@ -501,25 +539,6 @@ def _stand_up(run: _Run, alpha: float) -> None:
             admittance=adm,
             timeout_s=0.05,
         )
-
-
-def _away_from_contact(
-    w: NDArray[np.float64], height_m: float, quat: NDArray[np.float64]
-) -> NDArray[np.float64] | None:
-    """Unit (x, y) world direction from the contact's centre of pressure towards the tool axis, or None
-    when the contact is centred (the shaft rests evenly: nowhere to go)."""
-    f, m = w[:3], w[3:]
-    if f[2] >= -1e-3:
-        return None
-    x_c = (height_m * f[0] - m[1]) / f[2]
-    y_c = (m[0] + height_m * f[1]) / f[2]
-    v = -np.array([x_c, y_c, 0.0])
-    n = float(np.linalg.norm(v))
-    if n < 1e-3:
-        return None
-    rot = Pose.from_arrays((0.0, 0.0, 0.0), quat).rotation
-    d = (rot @ (v / n))[:2]
-    return np.asarray(d / np.linalg.norm(d))
 
 
 _STRATEGY = {"straight": _straight, "spiral": _spiral, "lissajous": _lissajous, "jamming": _jamming}

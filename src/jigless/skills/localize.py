@@ -59,10 +59,10 @@ def locate(
     yaw: float = 0.0,
     standoff_m: float = SEARCH_STANDOFF_M,
 ) -> tuple[float, float] | None:
-    """Reach over ``near_xy``, look within ``search_radius_m``, then look again centred over the estimate
-    (keeping points within ``face_radius_m`` + 6 mm of it), ``refine`` times, with the tool turned by ``yaw``
-    [rad] and the first look from ``standoff_m`` [m] above the top; returns the top face's centre (x, y) [m], or None
-    if nothing is at ``top_z`` there."""
+    """Reach over ``near_xy``, look within ``search_radius_m``, then ``refine`` times again centred over
+    the estimate (keeping points within ``face_radius_m`` + 6 mm of it); the tool is turned by ``yaw``
+    [rad], the first look is from ``standoff_m`` [m] above the top. Returns the top face's centre (x, y)
+    [m], or None if nothing is at ``top_z`` there."""
     xy = near_xy
     radius = search_radius_m
     standoff = standoff_m
