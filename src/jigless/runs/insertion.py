@@ -24,7 +24,7 @@ from jigless.sim.config import CellConfig, precision_cell
 from jigless.sim.evaluation import place_success, step_error
 from jigless.sim.randomize import displace_part, draw_insertion_conditions
 from jigless.sim.staging import hold_in_gripper, stage_assembled
-from jigless.sim.world import build_world
+from jigless.sim.world import World, build_world
 from jigless.skills.insertion import InsertionParams, InsertionTask, run_strategy
 
 PREP_CLEARANCE_M = 0.015
@@ -61,13 +61,15 @@ class InsertionTrialConfig:
 
 @dataclass(frozen=True)
 class InsertionResult:
-    """One trial: the drawn conditions, the strategy's claim, the truth, time [s], peak force [N]."""
+    """One trial: the drawn conditions (deviation [m], shaft angle [deg] and its signed tilt about the jaws'
+    axis [deg]), the strategy's claim, the truth, time [s], peak force [N]."""
 
     index: int
     seed: int
     strategy: str
     deviation_m: float
     angle_deg: float
+    tilt_deg: float
     grasp_from_bottom_m: float
     success: bool
     claimed: bool
@@ -139,32 +141,14 @@ def run_insertion_trial(config: InsertionTrialConfig, seed: int, index: int = 0)
     g = config.grasp_from_bottom_m
     if g is None:
         g = torque_minimising_grasp(sh).grasp_from_bottom_m
-    world = build_world(sh.product, sh.plan, cfg)
-    stage_assembled(world, sh.product, sh.plan, cfg.assembly_area, steps=1)
-    displace_part(world, sh.base, dev_xy)
-    cell = Cell(world, cfg)
-    area = cfg.assembly_area
-    task = InsertionTask(
-        hole_xy=area,
-        surface_z=sh.base_height,
-        hole_d=sh.hole_d,
-        shaft_d=sh.shaft_d,
-        depth_m=sh.depth,
-        grasp_from_bottom_m=g,
-        yaw_rad=azimuth,
-        face_radius_m=sh.base_radius,
-    )
+    world, cell, task = stage_insertion(sh, cfg, g, tilt, dev_xy, azimuth)
     error = None
     outcome = None
     try:
-        prep = Pose.from_arrays((area[0], area[1], sh.base_height + g + PREP_CLEARANCE_M), tool_down(azimuth))
-        cell.move_to(prep)
-        hold_in_gripper(world, sh.shaft, sh.shaft_length, sh.shaft_d, g, tilt, cfg.gripper.stroke_m)
-        cell.grip()
-        cell.set_payload(_mass(sh), (0.0, 0.0, g - 0.5 * sh.shaft_length))
         outcome = run_strategy(config.strategy, cell, task, config.params)
     except JiglessError as e:
         error = str(e)
+    area = cfg.assembly_area
     step = sh.plan.steps[1]
     ok = place_success(world, sh.plan, step, area)
     exy, ez, _tilt = step_error(world, sh.plan, step, area)
@@ -180,6 +164,7 @@ def run_insertion_trial(config: InsertionTrialConfig, seed: int, index: int = 0)
         config.strategy,
         round(math.hypot(*dev_xy), 6),
         round(math.degrees(angle), 4),
+        round(math.degrees(tilt), 4),
         g,
         bool(ok and outcome is not None and not outcome.aborted),
         bool(outcome and outcome.claimed),
@@ -192,6 +177,41 @@ def run_insertion_trial(config: InsertionTrialConfig, seed: int, index: int = 0)
         error,
         round(time.perf_counter() - t_wall, 3),
     )
+
+
+def stage_insertion(
+    sh: ShaftHole,
+    cfg: CellConfig,
+    grasp_from_bottom_m: float,
+    tilt_rad: float,
+    deviation_xy: tuple[float, float],
+    yaw_rad: float,
+) -> tuple[World, Cell, InsertionTask]:
+    """The scene of an insertion trial: the block ``deviation_xy`` [m] off its nominal place, the robot at
+    the prepared point over the nominal hole (tool yaw ``yaw_rad``), holding the shaft at
+    ``grasp_from_bottom_m`` [m] tilted by ``tilt_rad`` in the jaws; and what the skills are told."""
+    world = build_world(sh.product, sh.plan, cfg)
+    stage_assembled(world, sh.product, sh.plan, cfg.assembly_area, steps=1)
+    displace_part(world, sh.base, deviation_xy)
+    cell = Cell(world, cfg)
+    area = cfg.assembly_area
+    g = grasp_from_bottom_m
+    task = InsertionTask(
+        hole_xy=area,
+        surface_z=sh.base_height,
+        hole_d=sh.hole_d,
+        shaft_d=sh.shaft_d,
+        depth_m=sh.depth,
+        grasp_from_bottom_m=g,
+        yaw_rad=yaw_rad,
+        face_radius_m=sh.base_radius,
+    )
+    prep = Pose.from_arrays((area[0], area[1], sh.base_height + g + PREP_CLEARANCE_M), tool_down(yaw_rad))
+    cell.move_to(prep)
+    hold_in_gripper(world, sh.shaft, sh.shaft_length, sh.shaft_d, g, tilt_rad, cfg.gripper.stroke_m)
+    cell.grip()
+    cell.set_payload(_mass(sh), (0.0, 0.0, g - 0.5 * sh.shaft_length))
+    return world, cell, task
 
 
 def _mass(sh: ShaftHole) -> float:

@@ -59,8 +59,9 @@ def hold_in_gripper(
     mujoco.mj_kinematics(m, d)
     rot = d.site_xmat[world.tcp_site].reshape(3, 3)
     tcp = d.site_xpos[world.tcp_site].copy()
-    # the part's axis, bottom to top, in the tool frame (tool z points down, away from the flange)
-    up_tool = np.array([0.0, math.sin(tilt_rad), -math.cos(tilt_rad)])
+    # the part's axis, bottom to top, in the tool frame (tool z points down, away from the flange): a
+    # positive tilt puts the bottom towards tool +y
+    up_tool = np.array([0.0, -math.sin(tilt_rad), -math.cos(tilt_rad)])
     up = rot @ up_tool
     adr = world.part_qadr[part]
     d.qpos[adr : adr + 3] = tcp + up * (0.5 * length_m - grasp_from_bottom_m)

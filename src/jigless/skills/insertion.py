@@ -90,7 +90,9 @@ class InsertionParams:
         unjam_step_deg: the jamming strategy stands the shaft up along the jam curve in steps of this [deg].
         translate_s: longest Step-4 translation [s]; jam_min_depth_m: a jam counts only with the shaft at
             least this deep [m]; stall_m, stall_s: the shaft is also jammed when, pushed, it sinks less than
-            stall_m [m] in stall_s [s]; engaged_m: deeper than this without a jam, the shaft is aligned [m].
+            stall_m [m] in stall_s [s]; engaged_m: deeper than this without a jam, the shaft is aligned [m];
+            residual_tilt_deg: the largest tilt left after a tilt touch [deg] — a jam that implies more is
+            friction, not tilt, and is pushed through.
         jam_moment_change_nm: ΔM_X,Y, the change of the lateral moment between control steps that marks
             a bidirectional jam [N·m].
         drop_m: the shaft counts as in the hole once its bottom is this far below the entry face [m].
@@ -124,6 +126,7 @@ class InsertionParams:
     stall_m: float = 0.0001
     stall_s: float = 0.3
     engaged_m: float = 0.006
+    residual_tilt_deg: float = 1.0
     jam_moment_change_nm: float = 0.05
     drop_m: float = 0.0006
     done_fraction: float = 0.98
@@ -471,7 +474,9 @@ def _jamming(run: _Run) -> bool:
         except ValueError:
             alpha = 0.0  # no two-point contact at that depth: the shaft is (nearly) aligned
         run.info["alpha_deg"] = math.degrees(alpha)
-        if alpha > math.radians(p.unjam_step_deg):
+        # after a tilt touch only a small residual tilt is possible: a deeper-looking jam is friction
+        bound = p.residual_tilt_deg if "tilt_est_deg" in run.info else 90.0
+        if math.radians(p.unjam_step_deg) < alpha <= math.radians(bound):
             _stand_up(run, alpha)
     return run.insert(cell.tool_pose().p[:2])
 
