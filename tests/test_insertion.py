@@ -81,7 +81,7 @@ def test_jam_detection_fires_on_a_simulated_jam_and_not_on_free_motion(c021):
     cfg = precision_cell()
     tilt = math.radians(3.0)
     g = torque_minimising_grasp(sh).grasp_from_bottom_m
-    world, cell, task = stage_insertion(sh, cfg, g, tilt, (0.0, 0.0), 0.0)
+    _world, cell, task = stage_insertion(sh, cfg, g, tilt, (0.0, 0.0), 0.0)
     p = InsertionParams()
     # bring the bottom centre over the hole (the tilt swings it sideways by g·sin α)
     tp = cell.tool_pose()
@@ -90,7 +90,9 @@ def test_jam_detection_fires_on_a_simulated_jam_and_not_on_free_motion(c021):
     cell.zero_wrench()
     free: list[np.ndarray] = []
     tp = cell.tool_pose()
-    cell.move_compliant(Pose.from_arrays(tp.p - [0, 0, 0.006], tp.q), speed_mps=0.01, timeout_s=0.1, trace=free)
+    cell.move_compliant(
+        Pose.from_arrays(tp.p - [0, 0, 0.006], tp.q), speed_mps=0.01, timeout_s=0.1, trace=free
+    )
     protrusion = g * math.cos(tilt)
     assert jam_in_trace(np.array(free), task.surface_z, protrusion, p, cell.control_dt) is None
     trace: list[np.ndarray] = []
@@ -158,3 +160,38 @@ def test_equation_7_reward_and_q_learning_find_the_better_grasp():
         q.update(a, reward(True, 1.0 if rng.uniform() < fast[a] else 9.0, 5.0))
     assert q.choose(rng, greedy=True) == 1
     assert q.q[1] == pytest.approx(0.3 + 0.7 * 0.9, abs=0.1)
+
+
+def test_bench_insertion_writes_one_row_per_strategy_and_sample(tmp_path):
+    from jigless.bench.insertion import ROW_KEYS, insertion_bench
+
+    s = insertion_bench(tmp_path, trials=1, samples=("peghole-c010-sharp",), workers=1)
+    rows = s["rows"]
+    assert [r["strategy"] for r in rows] == list(STRATEGIES)
+    for r in rows:
+        assert set(ROW_KEYS) <= set(r)
+        assert 0.0 <= r["success_rate"] <= 1.0
+        assert r["clearance_m"] == pytest.approx(1e-4) and r["chamfer"] is False
+    assert (tmp_path / "insertion.png").stat().st_size > 0
+    assert len((tmp_path / "trials.jsonl").read_text().splitlines()) == len(STRATEGIES)
+
+
+@pytest.mark.slow
+def test_bench_seed001_quick_reports_the_papers_figures(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    r = subprocess.run(
+        [sys.executable, "-m", "jigless.cli", "bench", "seed001", "--quick", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    s = json.loads((tmp_path / "summary.json").read_text())
+    for k in ("success_rate", "mean_completion_time_s", "mean_max_force_n", "efficiency_gain"):
+        assert isinstance(s[k], float), k
+    assert 0.0 <= s["success_rate"] <= 1.0 and -1.0 < s["efficiency_gain"] < 1.0
+    assert s["mean_max_force_n"] > 0.0
+    for f in ("figure8.png", "grasp_learning.png", "grasp_learning.csv", "trials.jsonl"):
+        assert (tmp_path / f).exists(), f

@@ -1,0 +1,117 @@
+"""The heightmap deep-Q network (seed 000 §III.C–D): shapes, rotation equivariance, the action prior,
+learning on a synthetic grasp task, save/load."""
+
+import numpy as np
+import pytest
+import torch
+
+from jigless.learning.heightmap_dqn import (
+    HeightmapQNet,
+    Learner,
+    QNetConfig,
+    action_prior,
+    best_action,
+    grasp_reward,
+    place_reward,
+)
+
+RES_M = 0.002
+"""Heightmap cell size of the synthetic task [m/px]."""
+
+
+def _scene(rng, size=48):
+    """A round part (radius 5 px, 20 mm high) at a random place; its centre (row, col)."""
+    r, c = rng.integers(10, size - 10, size=2)
+    yy, xx = np.mgrid[:size, :size]
+    h = np.where((yy - r) ** 2 + (xx - c) ** 2 <= 25, 0.02, 0.0).astype(np.float32)
+    return h, (int(r), int(c))
+
+
+def test_q_maps_come_one_per_rotation_at_the_heightmap_size():
+    net = HeightmapQNet(QNetConfig(rotations=16))
+    q = net(torch.zeros(60, 44))
+    assert q.shape == (16, 60, 44)
+
+
+@pytest.mark.parametrize("turns", [1, -1])
+def test_rotating_the_heightmap_rotates_the_argmax(turns):
+    torch.manual_seed(0)
+    net = HeightmapQNet()
+    h = np.zeros((64, 64), np.float32)
+    h[10:20, 30:44] = 0.02
+    h[40:47, 12:16] = 0.01
+    h2 = np.ascontiguousarray(np.rot90(h, turns))
+    q = net(torch.from_numpy(h)).detach().numpy()
+    q2 = net(torch.from_numpy(h2)).detach().numpy()
+    # the whole Q-stack: rotation k of the turned map is rotation k + R/4·turns of the original, turned
+    for k in range(16):
+        np.testing.assert_allclose(q2[(k - 4 * turns) % 16], np.rot90(q[k], turns), atol=1e-5)
+    k, i, j = best_action(q, action_prior(h))
+    k2, i2, j2 = best_action(q2, action_prior(h2))
+    marker = np.zeros_like(h)
+    marker[i, j] = 1.0
+    assert (i2, j2) == tuple(np.argwhere(np.rot90(marker, turns))[0])
+    assert k2 == (k - 4 * turns) % 16
+
+
+def test_the_action_prior_never_selects_an_empty_pixel():
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        h, _c = _scene(rng)
+        prior = action_prior(h)
+        q = rng.normal(size=(16, *h.shape))
+        _k, i, j = best_action(q, prior)
+        assert h[i, j] > 0
+    learner = Learner(seed=2, eps_start=1.0, eps_end=1.0)  # always exploring
+    h, _c = _scene(rng)
+    for _ in range(50):
+        _k, i, j = learner.act(h)
+        assert h[i, j] > 0
+    with pytest.raises(ValueError):
+        best_action(np.zeros((16, 8, 8)), np.zeros((8, 8), bool))
+
+
+def test_rewards_follow_equations_1_and_2():
+    assert grasp_reward(0.0) == 1.0
+    assert grasp_reward(0.002, alpha=200.0) == pytest.approx(1 / 1.4)
+    assert grasp_reward(0.05, alpha=200.0, eps_th=0.5) == 0.0
+    assert place_reward(0.0005, -0.0005, 0.0002) == 1.0
+    assert place_reward(0.0005, 0.0, 0.003) == 0.0
+    assert place_reward(0.0005, 0.0, None) == 1.0
+
+
+def _mean_greedy_reward(learner, scenes):
+    total = 0.0
+    for h, (r, c) in scenes:
+        _k, i, j = learner.act(h, greedy=True)
+        total += grasp_reward(RES_M * float(np.hypot(i - r, j - c)), alpha=100.0, eps_th=0.0)
+    return total / len(scenes)
+
+
+def test_a_tiny_training_budget_beats_the_untrained_network():
+    """Grasp a round part at its centre: 200 updates lift the greedy reward well above the untrained net's
+    (both choose within the action prior, so the untrained one already lands on the part)."""
+    rng = np.random.default_rng(3)
+    held_out = [_scene(rng) for _ in range(24)]
+    learner = Learner(QNetConfig(rotations=4, lr=3e-3), seed=4, batch=4, eps_steps=150)
+    before = _mean_greedy_reward(learner, held_out)
+    for _ in range(200):
+        h, (r, c) = _scene(rng)
+        a = learner.act(h)
+        d = RES_M * float(np.hypot(a[1] - r, a[2] - c))
+        learner.remember(h, a, grasp_reward(d, alpha=100.0, eps_th=0.0))
+        learner.learn()
+    after = _mean_greedy_reward(learner, held_out)
+    assert after > before + 0.1, (before, after)
+
+
+def test_save_and_load_round_trip(tmp_path):
+    learner = Learner(QNetConfig(rotations=8), seed=5)
+    h, _c = _scene(np.random.default_rng(6))
+    learner.remember(h, (0, 3, 4), 1.0)
+    learner.learn()
+    learner.save(tmp_path / "q.pt")
+    net = Learner.load_net(tmp_path / "q.pt")
+    x = torch.from_numpy(h)
+    torch.testing.assert_close(net(x), learner.net(x))
+    assert net.cfg.rotations == 8
