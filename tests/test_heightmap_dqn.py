@@ -15,15 +15,15 @@ from jigless.learning.heightmap_dqn import (
     place_reward,
 )
 
-RES_M = 0.002
+RES_M = 0.001
 """Heightmap cell size of the synthetic task [m/px]."""
 
 
-def _scene(rng, size=48):
-    """A round part (radius 5 px, 20 mm high) at a random place; its centre (row, col)."""
-    r, c = rng.integers(10, size - 10, size=2)
+def _scene(rng, size=96):
+    """A round part (radius 10 px, 20 mm high) at a random place; its centre (row, col)."""
+    r, c = rng.integers(16, size - 16, size=2)
     yy, xx = np.mgrid[:size, :size]
-    h = np.where((yy - r) ** 2 + (xx - c) ** 2 <= 25, 0.02, 0.0).astype(np.float32)
+    h = np.where((yy - r) ** 2 + (xx - c) ** 2 <= 100, 0.02, 0.0).astype(np.float32)
     return h, (int(r), int(c))
 
 
@@ -93,7 +93,7 @@ def test_a_tiny_training_budget_beats_the_untrained_network():
     (both choose within the action prior, so the untrained one already lands on the part)."""
     rng = np.random.default_rng(3)
     held_out = [_scene(rng) for _ in range(24)]
-    learner = Learner(QNetConfig(rotations=4, lr=3e-3), seed=4, batch=4, eps_steps=150)
+    learner = Learner(QNetConfig(rotations=4, downsample=1, lr=3e-3), seed=4, batch=4, eps_steps=150)
     before = _mean_greedy_reward(learner, held_out)
     for _ in range(200):
         h, (r, c) = _scene(rng)

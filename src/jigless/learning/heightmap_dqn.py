@@ -5,10 +5,10 @@ rotated copy goes through one small fully convolutional trunk, and each output m
 to H×W and rotated back: a pixel-wise Q-map per rotation. An action is a pixel (x, y) and a rotation φ;
 the grasp or place height z comes from CAD (the paper's 6-D → 3-D reduction).
 
-The backbone is chosen for two CPU cores, not a DenseNet-121: three strided convolutions (16–32 channels,
-overall stride 8) and a 1×1 head, ≈25 k parameters. The paper's parts are round and its actions are
-decided from one heightmap, so the receptive field (≈ 70 px) covers a part, and 16 rotations of a 224×224
-map cost one batch of 16 small images.
+The backbone is chosen for two CPU cores, not a DenseNet-121: the rotated maps are average-pooled 2×, then
+three stride-2 convolutions (16–32 channels), one dilated 3×3 convolution and a 1×1 head (≈ 23 k
+parameters; overall stride 16, receptive field ≈ 130 px of the 224 px map, i.e. a whole part at 0.36 mm
+a pixel). 16 rotations of a 224×224 map are one batch of 16 small images.
 
 Learning (the choices, since the paper leaves them open): every grasp or place attempt ends its episode
 (the next state does not depend on the action), so the Q-target is the reward itself (γ = 0, no target
@@ -62,10 +62,12 @@ def rotation_grid(angle: float, size: tuple[int, int], batch: int = 1) -> torch.
 
 @dataclass(frozen=True)
 class QNetConfig:
-    """rotations: R; channels: trunk widths; lr: Adam learning rate."""
+    """rotations: R; channels: trunk widths; downsample: the rotated heightmaps are average-pooled by this
+    before the trunk (the Q-maps are upsampled back to full size); lr: Adam learning rate."""
 
     rotations: int = 16
     channels: tuple[int, int, int] = (16, 32, 32)
+    downsample: int = 2
     lr: float = 1e-3
 
 
@@ -82,6 +84,8 @@ class HeightmapQNet(nn.Module):
             nn.Conv2d(c1, c2, 3, stride=2, padding=1),
             nn.ReLU(),
             nn.Conv2d(c2, c3, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(c3, c3, 3, padding=2, dilation=2),
             nn.ReLU(),
             nn.Conv2d(c3, 1, 1),
         )
@@ -105,6 +109,8 @@ class HeightmapQNet(nn.Module):
         h, w = x.shape[-2:]
         fwd, back = self._rot_grids(h, w)
         rotated = F.grid_sample(x.expand(len(fwd), 1, h, w), fwd, align_corners=False)
+        if self.cfg.downsample > 1:
+            rotated = F.avg_pool2d(rotated, self.cfg.downsample)
         q = self.trunk(rotated * 50.0)  # heights of centimetres → order-one inputs
         q = F.interpolate(q, size=(h, w), mode="bilinear", align_corners=False)
         q = F.grid_sample(q, back, align_corners=False)
@@ -207,6 +213,6 @@ class Learner:
     def load_net(path: Path) -> HeightmapQNet:
         blob = torch.load(path, map_location="cpu", weights_only=False)
         cfg = blob["cfg"]
-        net = HeightmapQNet(QNetConfig(cfg["rotations"], tuple(cfg["channels"]), cfg["lr"]))
+        net = HeightmapQNet(QNetConfig(cfg["rotations"], tuple(cfg["channels"]), cfg["downsample"], cfg["lr"]))
         net.load_state_dict(blob["state"])
         return net

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import mink
 import mujoco
 import numpy as np
@@ -40,11 +42,35 @@ class ArmIK:
         self.nq = model.nq
 
     def solve(self, target: Pose, seed_q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Arm joint angles [rad] (6,) that put the TCP at ``target`` (world), starting from ``seed_q``.
+        """Arm joint angles [rad] (6,) that put the TCP at ``target`` (world), starting from ``seed_q``. A
+        target too far from the seed for one solve (the iteration stalls on a joint limit) is reached
+        through intermediate targets on the straight line from the seed's TCP pose.
 
         Raises:
             IKError: not converged within :data:`MAX_ITERS` (unreachable or singular target).
         """
+        try:
+            return self._solve(target, seed_q)
+        except IKError:
+            start = self.fk(seed_q)
+        q = np.asarray(seed_q, dtype=float)
+        for k in range(1, HOMOTOPY_STEPS + 1):
+            s = k / HOMOTOPY_STEPS
+            p = start.position + s * (np.asarray(target.position) - start.position)
+            q = self._solve(
+                Pose.from_arrays(p, _slerp(np.asarray(start.quat), np.asarray(target.quat), s)), q
+            )
+        return q
+
+    def fk(self, q: NDArray[np.float64]) -> Pose:
+        """The TCP pose of joint angles ``q`` [rad]."""
+        full = np.zeros(self.nq)
+        full[:6] = q[:6]
+        self.config.update(full)
+        t = self.config.get_transform_frame_to_world(self.task.frame_name, self.task.frame_type)
+        return Pose.from_arrays(t.translation(), t.rotation().wxyz)
+
+    def _solve(self, target: Pose, seed_q: NDArray[np.float64]) -> NDArray[np.float64]:
         q = np.zeros(self.nq)
         q[:6] = seed_q[:6]
         self.config.update(q)
@@ -67,3 +93,18 @@ class ArmIK:
             f"IK did not converge for target {np.round(target.position, 4).tolist()} "
             f"(residual {np.linalg.norm(err[:3]) * 1e3:.2f} mm, {np.degrees(np.linalg.norm(err[3:])):.2f}°)"
         )
+
+
+HOMOTOPY_STEPS = 6
+"""Intermediate targets of a far IK solve."""
+
+
+def _slerp(a: NDArray[np.float64], b: NDArray[np.float64], s: float) -> NDArray[np.float64]:
+    d = float(np.dot(a, b))
+    if d < 0:
+        b, d = -b, -d
+    if d > 0.9995:
+        r = a + s * (b - a)
+        return np.asarray(r / np.linalg.norm(r))
+    th = math.acos(d)
+    return np.asarray((math.sin((1 - s) * th) * a + math.sin(s * th) * b) / math.sin(th))

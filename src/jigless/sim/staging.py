@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 
 from jigless.cad.plan import AssemblyPlan
-from jigless.cad.product import Product
+from jigless.cad.product import Part, Product
 from jigless.sim.randomize import refresh
 from jigless.sim.world import World
 
@@ -73,4 +73,15 @@ def hold_in_gripper(
     travel = 0.5 * (stroke_m - diameter_m)
     d.qpos[world.finger_qadr] = travel - 2e-4  # a touch of pad preload: the grip holds at once
     d.ctrl[world.grip_act] = travel
+    refresh(world)
+
+
+def place_upright(world: World, part: Part, xy: tuple[float, float]) -> None:
+    """Stand ``part`` upright on the table with its bounding-box centre over ``xy`` (x, y) [m], at rest."""
+    adr = world.part_qadr[part.name]
+    d = world.data
+    d.qpos[adr : adr + 3] = (xy[0], xy[1], part.bbox_center[2] - part.bbox_min[2])
+    d.qpos[adr + 3 : adr + 7] = (1.0, 0.0, 0.0, 0.0)
+    dof = world.model.jnt_dofadr[world.model.body_jntadr[world.part_body[part.name]]]
+    d.qvel[dof : dof + 6] = 0.0
     refresh(world)

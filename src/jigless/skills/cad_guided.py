@@ -24,7 +24,7 @@ PAD_REACH_M = 0.001
 """Parts below narrower than the moving part by more than this are clear of the finger pads [m]."""
 
 
-def _steps(step: AssemblyStep, kn: Knowledge) -> tuple[float, float, float, float | None]:
+def step_geometry(step: AssemblyStep, kn: Knowledge) -> tuple[float, float, float, float | None]:
     facts = kn.parts[step.part]
     base = kn.parts[kn.plan.base]
     seat_bottom = facts.bottom_z - base.bottom_z
@@ -41,7 +41,7 @@ class CadGrasp:
     def run(self, cell: Cell, step: AssemblyStep, knowledge: Knowledge, memory: Memory) -> SkillResult:
         t0 = cell.time
         facts = knowledge.parts[step.part]
-        prims = {p.action: p for p in primitives(step, *_steps(step, knowledge))}
+        prims = {p.action: p for p in primitives(step, *step_geometry(step, knowledge))}
         xy = locate(cell, facts.height, knowledge.feeder_xy[step.part], FEEDER_SEARCH_M, facts.outer_radius)
         if xy is None:
             return SkillResult(False, cell.time - t0, {"reason": "part not found at its feeder"})
@@ -68,7 +68,7 @@ class CadPlaceInsert:
     def run(self, cell: Cell, step: AssemblyStep, knowledge: Knowledge, memory: Memory) -> SkillResult:
         t0 = cell.time
         facts = knowledge.parts[step.part]
-        prims = {p.action: p for p in primitives(step, *_steps(step, knowledge))}
+        prims = {p.action: p for p in primitives(step, *step_geometry(step, knowledge))}
         down = tool_down()
         j = step.joint
         lift_z = (

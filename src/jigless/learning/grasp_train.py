@@ -1,0 +1,152 @@
+"""`jigless train grasp`: deep Q-learning of the grasp model on a product's parts (seed 000 §IV.C).
+
+Each episode: one part staged near its feeder slot, one heightmap, one ε-greedy action (within the action
+prior), one executed grasp, equation (1)'s reward, one optimiser step on a replay batch. Checkpoints every
+``checkpoint_every`` episodes (network, optimiser, counters); a resumed run continues from the last one
+with a fresh replay buffer (heightmaps are too large to checkpoint: 400 of them are 80 MB). Logs go to
+``episodes.csv`` and, where the ``tensorboard`` package is installed, to TensorBoard (``tb/``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from jigless.cad.plan import AssemblyPlan
+from jigless.cad.product import Product
+from jigless.learning.grasp_env import GraspEnv, GraspEnvConfig
+from jigless.learning.heightmap_dqn import Learner, QNetConfig
+from jigless.sim.config import CellConfig
+
+
+@dataclass(frozen=True)
+class GraspTrainRun:
+    """episodes: training episodes; eval_episodes: greedy test grasps at the end; buffer, batch: replay;
+    eps_*: the linear ε schedule; checkpoint_every: episodes between checkpoints; seed."""
+
+    episodes: int = 500
+    eval_episodes: int = 40
+    buffer: int = 400
+    batch: int = 4
+    eps_start: float = 0.5
+    eps_end: float = 0.05
+    eps_steps: int = 300
+    use_prior: bool = True
+    checkpoint_every: int = 50
+    seed: int = 0
+    env: GraspEnvConfig = field(default_factory=GraspEnvConfig)
+    net: QNetConfig = field(default_factory=QNetConfig)
+
+
+def _writer(out_dir: Path) -> Any:
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:  # tensorboard not installed: the CSV log is the record
+        return None
+    return SummaryWriter(str(out_dir / "tb"))
+
+
+def train_grasp(
+    product: Product,
+    plan: AssemblyPlan,
+    run: GraspTrainRun,
+    out_dir: Path,
+    resume: bool = True,
+    progress: Callable[[int, float], None] | None = None,
+    cfg: CellConfig | None = None,
+) -> dict[str, Any]:
+    """Train into ``out_dir`` (``grasp.pt``, ``episodes.csv``, ``metrics.json``, ``learning.png``)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    env = GraspEnv(product, plan, cfg or CellConfig(), run.env)
+    learner = Learner(
+        run.net, run.seed, run.buffer, run.batch, run.eps_start, run.eps_end, run.eps_steps, run.use_prior
+    )
+    ckpt = out_dir / "checkpoint.pt"
+    log = out_dir / "episodes.csv"
+    start = 0
+    if resume and ckpt.exists():
+        blob = torch.load(ckpt, map_location="cpu", weights_only=False)
+        learner.net.load_state_dict(blob["net"])
+        learner.opt.load_state_dict(blob["opt"])
+        learner.steps = int(blob["steps"])
+        start = int(blob["episode"])
+    else:
+        log.write_text("episode,part,reward,loss,epsilon,sim_s\n")
+    writer = _writer(out_dir)
+    t0 = time.perf_counter()
+    for ep in range(start, run.episodes):
+        rng = np.random.default_rng([run.seed, ep])
+        learner.rng = np.random.default_rng([run.seed, ep, 1])
+        ts = env.cell.time
+        hm = env.reset(rng)
+        a = learner.act(hm.data)
+        r = env.step(a)
+        learner.remember(hm.data, a, r)
+        loss = learner.learn()
+        with log.open("a") as f:
+            f.write(f"{ep},{env.part},{r:.5f},{loss:.6f},{learner.epsilon():.4f},{env.cell.time - ts:.3f}\n")
+        if writer is not None:
+            writer.add_scalar("grasp/reward", r, ep)
+            writer.add_scalar("grasp/loss", loss, ep)
+            writer.add_scalar("grasp/epsilon", learner.epsilon(), ep)
+        if (ep + 1) % run.checkpoint_every == 0 or ep + 1 == run.episodes:
+            blob = {"net": learner.net.state_dict(), "opt": learner.opt.state_dict()}
+            torch.save({**blob, "steps": learner.steps, "episode": ep + 1}, ckpt.with_suffix(".tmp"))
+            ckpt.with_suffix(".tmp").replace(ckpt)
+        if progress is not None:
+            progress(ep + 1, r)
+    train_s = time.perf_counter() - t0
+    learner.save(out_dir / "grasp.pt")
+    rewards = []
+    for k in range(run.eval_episodes):  # greedy, on episodes the training never drew
+        hm = env.reset(np.random.default_rng([run.seed, 10**6 + k]))
+        rewards.append(env.step(learner.act(hm.data, greedy=True)))
+    metrics = {
+        "episodes": run.episodes,
+        "train_s": train_s,
+        "eval_mean_reward": float(np.mean(rewards)) if rewards else None,
+        "eval_success_rate": float(np.mean([r > 0 for r in rewards])) if rewards else None,
+        "run": asdict(run),
+    }
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    plot_curve(log, out_dir / "learning.png", "grasp reward (eq. 1)")
+    if writer is not None:
+        writer.close()
+    env.cell.close()
+    return metrics
+
+
+def read_curve(log: Path, window: int = 25) -> tuple[np.ndarray, np.ndarray]:
+    """(episode, moving mean of the reward) from an ``episodes.csv``."""
+    with log.open() as f:
+        rows = list(csv.DictReader(f))
+    r = np.array([float(x["reward"]) for x in rows])
+    if len(r) == 0:
+        return np.zeros(0), np.zeros(0)
+    k = max(1, min(window, len(r)))
+    return np.arange(k - 1, len(r)), np.convolve(r, np.ones(k) / k, mode="valid")
+
+
+def plot_curve(log: Path, path: Path, label: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x, y = read_curve(log)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(x, y)
+    ax.set_xlabel("episode")
+    ax.set_ylabel(f"{label}, moving mean of 25")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
