@@ -300,6 +300,44 @@ def train_stn_cmd(
     out.print(f"{metrics['steps']} steps, {time.perf_counter() - t0:.0f} s; weights in {out_dir / 'stn.pt'}")
 
 
+@train_app.command("grasp")
+def train_grasp_cmd(
+    file: Annotated[Path | None, typer.Argument(help="STEP file; default: stack4-plastic")] = None,
+    episodes: Annotated[int, typer.Option(min=1, help="Training episodes (one grasp each).")] = 500,
+    seed: int = 0,
+    out_dir: Annotated[Path, typer.Option("--out", help="Training directory.")] = Path("runs/train-grasp"),
+    resume: Annotated[bool, typer.Option(help="Continue from the checkpoint in --out.")] = True,
+) -> None:
+    """Train the heightmap deep-Q grasp model (seed 000 §III.C) on the product's parts."""
+    from jigless.cad import analyze as _analyze
+    from jigless.cad import read_step
+    from jigless.learning.grasp_train import GraspTrainRun
+    from jigless.learning.grasp_train import train_grasp as _train
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    product = read_step(_product_path(file))
+    plan = _analyze(product)
+    run = GraspTrainRun(episodes=episodes, seed=seed)
+    t0 = time.perf_counter()
+    with Progress(
+        TextColumn("training grasp"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("reward {task.fields[r]}"),
+        TimeElapsedColumn(),
+        console=err,
+    ) as bar:
+        task = bar.add_task("episodes", total=episodes, r="-")
+        metrics = _train(
+            product, plan, run, out_dir, resume, lambda ep, r: bar.update(task, completed=ep, r=f"{r:.2f}")
+        )
+    out.print(
+        f"{episodes} episodes in {time.perf_counter() - t0:.0f} s; greedy test grasps: mean reward "
+        f"{metrics['eval_mean_reward']:.3f}, success {100 * metrics['eval_success_rate']:.0f} %; "
+        f"weights in {out_dir / 'grasp.pt'}"
+    )
+
+
 @bench_app.command("sim-speed")
 def bench_sim_speed(
     file: Annotated[Path | None, typer.Argument(help="STEP file; default: stack4-plastic")] = None,

@@ -213,6 +213,8 @@ class Learner:
     def load_net(path: Path) -> HeightmapQNet:
         blob = torch.load(path, map_location="cpu", weights_only=False)
         cfg = blob["cfg"]
-        net = HeightmapQNet(QNetConfig(cfg["rotations"], tuple(cfg["channels"]), cfg["downsample"], cfg["lr"]))
+        net = HeightmapQNet(
+            QNetConfig(cfg["rotations"], tuple(cfg["channels"]), cfg["downsample"], cfg["lr"])
+        )
         net.load_state_dict(blob["state"])
         return net
