@@ -360,6 +360,26 @@ def bench_sim_speed(
     out.print(t)
 
 
+@bench_app.command("inference")
+def bench_inference(
+    repeats: int = 30,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """Time of one grasp/place decision (16 rotations, 224×224) and one STN estimate on one CPU core."""
+    from jigless.bench.inference import inference
+
+    res = inference(repeats=repeats)
+    if as_json:
+        sys.stdout.write(json.dumps(res, indent=2) + "\n")
+        return
+    t = Table(title="inference, one core, one torch thread (median)")
+    t.add_column("measure")
+    t.add_column("value", justify="right")
+    for k, v in res.items():
+        t.add_row(k, f"{v:.2f}" if isinstance(v, float) else str(v))
+    out.print(t)
+
+
 @bench_app.command("insertion")
 def bench_insertion(
     out_dir: Annotated[Path, typer.Option("--out", help="Run directory.")] = Path("runs/bench-insertion"),
