@@ -34,7 +34,7 @@ what Steps 4–5 resolve.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -110,7 +110,7 @@ class InsertionParams:
         localise: find the hole with the wrist camera first (else trust the nominal layout);
             look_standoff_m: camera height above the face for the first look [m]; look_refine: further,
             centred looks.
-        tilt_touch: do the tilt touch on the reference surface first (all strategies by default).
+        tilt_touch: touch the shaft's rim on the top face beside the hole first and correct its tilt.
         touch_force_n: axial force at which contacts are read [N]; press_rot_stiffness: rotational stiffness
             while reading [N·m/rad] (low, so the shaft's face settles on its support and the centre of
             pressure shows the support, not a residual tilt); press_s: how long a reading presses [s].
@@ -157,9 +157,6 @@ class InsertionParams:
             raise ConfigError(f"done_fraction must lie in (0, 1], got {self.done_fraction}")
         if self.force_limit_n <= self.insert_push_n:
             raise ConfigError("force_limit_n must exceed insert_push_n")
-
-    def with_overrides(self, **kw: Any) -> InsertionParams:
-        return replace(self, **kw)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,119 @@
+"""The place-learning environment of seed 000 §IV.C: a stably grasped part over its receiving
+sub-assembly; the wrist camera's heightmap of the assembly area; an action (rotation, row, column) placed
+and inserted at the CAD heights; equation (2)'s reward from the parts' positions.
+
+As in the paper, the target sub-assembly stands centred at the assembly area (``random_target`` displaces
+it by up to ``displacement_m`` instead — the paper's "random setting"). Rewards read part poses from the
+simulator (training rewards sit outside the oracle wall); the policy sees only the heightmap.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from jigless.cad.plan import AssemblyPlan, JointType
+from jigless.cad.product import Product
+from jigless.planning.tasks import LIFT_M, Action, primitives
+from jigless.pose import Pose
+from jigless.runs.trial import knowledge_for
+from jigless.sim.cell import Cell, tool_down
+from jigless.sim.config import CellConfig
+from jigless.sim.heightmap import Heightmap, heightmap
+from jigless.sim.staging import place_upright, stage_assembled
+from jigless.sim.world import build_world
+from jigless.skills.base import Memory
+from jigless.skills.cad_guided import CadGrasp, step_geometry
+from jigless.skills.localize import camera_over
+
+LOOK_STANDOFF_M = 0.22
+"""Camera height above the target's top for the place heightmap [m]."""
+
+
+@dataclass(frozen=True)
+class PlaceEnvConfig:
+    """crop_m, pixels: the heightmap [m], [px]; rotations: R; eps_th: equation (2)'s tolerance [m];
+    random_target: displace the target by up to displacement_m [m] (the paper's failing setting)."""
+
+    crop_m: float = 0.08
+    pixels: int = 224
+    rotations: int = 16
+    eps_th: float = 0.001
+    random_target: bool = False
+    displacement_m: float = 0.05
+
+
+class PlaceEnv:
+    """One cell, reused; each episode stages one placing step of the plan and places once."""
+
+    def __init__(self, product: Product, plan: AssemblyPlan, cfg: CellConfig, env: PlaceEnvConfig) -> None:
+        self.product, self.plan, self.cfg, self.env = product, plan, cfg, env
+        self.world = build_world(product, plan, cfg)
+        self.cell = Cell(self.world, cfg)
+        self.kn = knowledge_for(product, plan, self.world, cfg)
+        self.k = 1
+        self.hm: Heightmap | None = None
+        self.target_xy = cfg.assembly_area
+
+    def reset(self, rng: np.random.Generator, k: int | None = None) -> Heightmap:
+        """Stage placing step ``k`` (default: a random one): the parts before it assembled at the area (or
+        displaced), the moving part picked from its feeder; return the heightmap of the area."""
+        n = len(self.plan.steps)
+        self.k = k if k is not None else int(rng.integers(1, n))
+        area = self.cfg.assembly_area
+        at = area
+        if self.env.random_target:
+            r = self.env.displacement_m * math.sqrt(rng.uniform())
+            a = rng.uniform(0, 2 * math.pi)
+            at = (area[0] + r * math.cos(a), area[1] + r * math.sin(a))
+        self.target_xy = at
+        cell, w = self.cell, self.world
+        cell.release()
+        stage_assembled(w, self.product, self.plan, at, steps=self.k)
+        step = self.plan.steps[self.k]
+        # the moving part at its feeder slot, picked by the CAD-guided grasp (a stable, centred grasp)
+        place_upright(w, self.product.part(step.part), self.kn.feeder_xy[step.part])
+        CadGrasp().run(cell, step, self.kn, Memory())
+        lift = max(f.top_z for f in self.kn.parts.values()) + LIFT_M
+        here = cell.tool_pose().p
+        cell.move_linear(Pose.from_arrays((here[0], here[1], lift + LOOK_STANDOFF_M), tool_down()), 0.25)
+        cell.move_to(camera_over(cell, area, lift + LOOK_STANDOFF_M))
+        self.hm = heightmap(cell.capture_depth(), area, self.env.crop_m, self.env.pixels)
+        return self.hm
+
+    def step(self, action: tuple[int, int, int]) -> float:
+        """Place and insert at the action's pixel and rotation; equation (2)'s reward."""
+        from jigless.learning.heightmap_dqn import place_reward
+
+        assert self.hm is not None, "reset() first"
+        rot, row, col = action
+        x, y = self.hm.cell_center(row, col)
+        down = tool_down(2 * math.pi * rot / self.env.rotations)
+        step = self.plan.steps[self.k]
+        prims = {p.action: p for p in primitives(step, *step_geometry(step, self.kn))}
+        cell, w = self.cell, self.world
+        place_z, seat_z = prims[Action.PLACE].tcp_height, prims[Action.INSERT].tcp_height
+        cell.move_to(Pose.from_arrays((x, y, place_z + 0.5 * LIFT_M), down))
+        cell.move_linear(Pose.from_arrays((x, y, place_z), down), speed_mps=0.15)
+        seat = Pose.from_arrays((x, y, seat_z), down)
+        cell.move_compliant(
+            seat, force=(0.0, 0.0, -prims[Action.INSERT].force_n), speed_mps=0.03, timeout_s=2.0
+        )
+        cell.release()
+        cell.set_payload(0.0)
+        cell.move_linear(Pose.from_arrays((x, y, place_z + LIFT_M), down), speed_mps=0.25)
+        # reward: part A against the part it mates with, in the CAD frame of the assembly
+        a = w.data.xpos[w.part_body[step.part]]
+        recv = step.joint.receiving or self.plan.base
+        b = w.data.xpos[w.part_body[recv]]
+        off = np.asarray(step.offset_from_base) - np.asarray(self._offset(recv))
+        rel = a - b - off
+        dz = None if step.joint.type == JointType.BASE else float(rel[2])
+        return place_reward(float(rel[0]), float(rel[1]), dz, self.env.eps_th)
+
+    def _offset(self, part: str) -> tuple[float, float, float]:
+        if part == self.plan.base:
+            return (0.0, 0.0, 0.0)
+        return next(s.offset_from_base for s in self.plan.steps if s.part == part)
