@@ -300,6 +300,42 @@ def train_stn_cmd(
     out.print(f"{metrics['steps']} steps, {time.perf_counter() - t0:.0f} s; weights in {out_dir / 'stn.pt'}")
 
 
+def _train_q(
+    kind: str, file: Path | None, episodes: int, seed: int, out_dir: Path, resume: bool, **kw: Any
+) -> None:
+    from dataclasses import replace
+
+    from jigless.cad import analyze as _analyze
+    from jigless.cad import read_step
+    from jigless.learning.q_train import QTrainRun, train_q
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    product = read_step(_product_path(file))
+    plan = _analyze(product)
+    random_target = bool(kw.pop("random_target", False))
+    run = QTrainRun(kind=kind, episodes=episodes, seed=seed, **kw)
+    if kind == "place":
+        run = replace(run, place_env=replace(run.place_env, random_target=random_target))
+    t0 = time.perf_counter()
+    with Progress(
+        TextColumn(f"training {kind}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("reward {task.fields[r]}"),
+        TimeElapsedColumn(),
+        console=err,
+    ) as bar:
+        task = bar.add_task("episodes", total=episodes, r="-")
+        metrics = train_q(
+            product, plan, run, out_dir, resume, lambda ep, r: bar.update(task, completed=ep, r=f"{r:.2f}")
+        )
+    out.print(
+        f"{episodes} episodes in {time.perf_counter() - t0:.0f} s; greedy tests: mean reward "
+        f"{metrics['eval_mean_reward']:.3f}, success {100 * metrics['eval_success_rate']:.0f} %; "
+        f"weights in {out_dir / (kind + '.pt')}"
+    )
+
+
 @train_app.command("grasp")
 def train_grasp_cmd(
     file: Annotated[Path | None, typer.Argument(help="STEP file; default: stack4-plastic")] = None,
@@ -309,33 +345,21 @@ def train_grasp_cmd(
     resume: Annotated[bool, typer.Option(help="Continue from the checkpoint in --out.")] = True,
 ) -> None:
     """Train the heightmap deep-Q grasp model (seed 000 §III.C) on the product's parts."""
-    from jigless.cad import analyze as _analyze
-    from jigless.cad import read_step
-    from jigless.learning.grasp_train import GraspTrainRun
-    from jigless.learning.grasp_train import train_grasp as _train
+    _train_q("grasp", file, episodes, seed, out_dir, resume)
 
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    product = read_step(_product_path(file))
-    plan = _analyze(product)
-    run = GraspTrainRun(episodes=episodes, seed=seed)
-    t0 = time.perf_counter()
-    with Progress(
-        TextColumn("training grasp"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("reward {task.fields[r]}"),
-        TimeElapsedColumn(),
-        console=err,
-    ) as bar:
-        task = bar.add_task("episodes", total=episodes, r="-")
-        metrics = _train(
-            product, plan, run, out_dir, resume, lambda ep, r: bar.update(task, completed=ep, r=f"{r:.2f}")
-        )
-    out.print(
-        f"{episodes} episodes in {time.perf_counter() - t0:.0f} s; greedy test grasps: mean reward "
-        f"{metrics['eval_mean_reward']:.3f}, success {100 * metrics['eval_success_rate']:.0f} %; "
-        f"weights in {out_dir / 'grasp.pt'}"
-    )
+
+@train_app.command("place")
+def train_place_cmd(
+    file: Annotated[Path | None, typer.Argument(help="STEP file; default: stack4-plastic")] = None,
+    episodes: Annotated[int, typer.Option(min=1, help="Training episodes (one place each).")] = 400,
+    seed: int = 0,
+    out_dir: Annotated[Path, typer.Option("--out", help="Training directory.")] = Path("runs/train-place"),
+    resume: Annotated[bool, typer.Option(help="Continue from the checkpoint in --out.")] = True,
+    prior: Annotated[bool, typer.Option(help="Explore and act within the action prior (eq. 3-4).")] = True,
+    random_target: Annotated[bool, typer.Option(help="Displace the target by up to 5 cm.")] = False,
+) -> None:
+    """Train the heightmap deep-Q place model (seed 000 §III.D) with a grasped part over its target."""
+    _train_q("place", file, episodes, seed, out_dir, resume, use_prior=prior, random_target=random_target)
 
 
 @bench_app.command("sim-speed")

@@ -78,6 +78,10 @@ class GraspEnv:
         self.hm = heightmap(cell.capture_depth(), slot, self.env.crop_m, self.env.pixels)
         return self.hm
 
+    def case(self) -> str:
+        """What this episode is about (for the log)."""
+        return self.part
+
     def step(self, action: tuple[int, int, int]) -> float:
         """Grasp at the action's pixel and rotation; equation (1)'s reward."""
         from jigless.learning.heightmap_dqn import grasp_reward

@@ -83,6 +83,10 @@ class PlaceEnv:
         self.hm = heightmap(cell.capture_depth(), area, self.env.crop_m, self.env.pixels)
         return self.hm
 
+    def case(self) -> str:
+        """What this episode is about (for the log): the moving part."""
+        return self.plan.steps[self.k].part
+
     def step(self, action: tuple[int, int, int]) -> float:
         """Place and insert at the action's pixel and rotation; equation (2)'s reward."""
         from jigless.learning.heightmap_dqn import place_reward

@@ -1,7 +1,8 @@
-"""`jigless train grasp`: deep Q-learning of the grasp model on a product's parts (seed 000 §IV.C).
+"""`jigless train grasp|place`: deep Q-learning of the grasp and place models on a product (seed 000 §IV.C).
 
-Each episode: one part staged near its feeder slot, one heightmap, one ε-greedy action (within the action
-prior), one executed grasp, equation (1)'s reward, one optimiser step on a replay batch. Checkpoints every
+Each episode: one staged situation (a part near its feeder slot, or a grasped part over its centred
+target), one heightmap, one ε-greedy action (within the action prior, if used), one executed grasp or
+place, equation (1)'s or (2)'s reward, one optimiser step on a replay batch. Checkpoints every
 ``checkpoint_every`` episodes (network, optimiser, counters); a resumed run continues from the last one
 with a fresh replay buffer (heightmaps are too large to checkpoint: 400 of them are 80 MB). Logs go to
 ``episodes.csv`` and, where the ``tensorboard`` package is installed, to TensorBoard (``tb/``).
@@ -22,16 +23,20 @@ import torch
 
 from jigless.cad.plan import AssemblyPlan
 from jigless.cad.product import Product
+from jigless.errors import ConfigError
 from jigless.learning.grasp_env import GraspEnv, GraspEnvConfig
 from jigless.learning.heightmap_dqn import Learner, QNetConfig
+from jigless.learning.place_env import PlaceEnv, PlaceEnvConfig
 from jigless.sim.config import CellConfig
 
 
 @dataclass(frozen=True)
-class GraspTrainRun:
-    """episodes: training episodes; eval_episodes: greedy test grasps at the end; buffer, batch: replay;
-    eps_*: the linear ε schedule; checkpoint_every: episodes between checkpoints; seed."""
+class QTrainRun:
+    """kind: "grasp" or "place"; episodes: training episodes; eval_episodes: greedy tests at the end;
+    buffer, batch: replay; eps_*: the linear ε schedule; use_prior: explore and act within the action
+    prior (eq. 3–4); checkpoint_every: episodes between checkpoints; seed; env settings of each kind."""
 
+    kind: str = "grasp"
     episodes: int = 500
     eval_episodes: int = 40
     buffer: int = 400
@@ -42,7 +47,8 @@ class GraspTrainRun:
     use_prior: bool = True
     checkpoint_every: int = 50
     seed: int = 0
-    env: GraspEnvConfig = field(default_factory=GraspEnvConfig)
+    grasp_env: GraspEnvConfig = field(default_factory=GraspEnvConfig)
+    place_env: PlaceEnvConfig = field(default_factory=PlaceEnvConfig)
     net: QNetConfig = field(default_factory=QNetConfig)
 
 
@@ -54,18 +60,24 @@ def _writer(out_dir: Path) -> Any:
     return SummaryWriter(str(out_dir / "tb"))
 
 
-def train_grasp(
+def train_q(
     product: Product,
     plan: AssemblyPlan,
-    run: GraspTrainRun,
+    run: QTrainRun,
     out_dir: Path,
     resume: bool = True,
     progress: Callable[[int, float], None] | None = None,
     cfg: CellConfig | None = None,
 ) -> dict[str, Any]:
-    """Train into ``out_dir`` (``grasp.pt``, ``episodes.csv``, ``metrics.json``, ``learning.png``)."""
+    """Train into ``out_dir`` (``<kind>.pt``, ``episodes.csv``, ``metrics.json``, ``learning.png``)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    env = GraspEnv(product, plan, cfg or CellConfig(), run.env)
+    env: GraspEnv | PlaceEnv
+    if run.kind == "grasp":
+        env = GraspEnv(product, plan, cfg or CellConfig(), run.grasp_env)
+    elif run.kind == "place":
+        env = PlaceEnv(product, plan, cfg or CellConfig(), run.place_env)
+    else:
+        raise ConfigError(f"unknown model kind {run.kind!r}; valid: grasp, place")
     learner = Learner(
         run.net, run.seed, run.buffer, run.batch, run.eps_start, run.eps_end, run.eps_steps, run.use_prior
     )
@@ -79,7 +91,7 @@ def train_grasp(
         learner.steps = int(blob["steps"])
         start = int(blob["episode"])
     else:
-        log.write_text("episode,part,reward,loss,epsilon,sim_s\n")
+        log.write_text("episode,case,reward,loss,epsilon,sim_s\n")
     writer = _writer(out_dir)
     t0 = time.perf_counter()
     for ep in range(start, run.episodes):
@@ -92,11 +104,13 @@ def train_grasp(
         learner.remember(hm.data, a, r)
         loss = learner.learn()
         with log.open("a") as f:
-            f.write(f"{ep},{env.part},{r:.5f},{loss:.6f},{learner.epsilon():.4f},{env.cell.time - ts:.3f}\n")
+            f.write(
+                f"{ep},{env.case()},{r:.5f},{loss:.6f},{learner.epsilon():.4f},{env.cell.time - ts:.3f}\n"
+            )
         if writer is not None:
-            writer.add_scalar("grasp/reward", r, ep)
-            writer.add_scalar("grasp/loss", loss, ep)
-            writer.add_scalar("grasp/epsilon", learner.epsilon(), ep)
+            writer.add_scalar(f"{run.kind}/reward", r, ep)
+            writer.add_scalar(f"{run.kind}/loss", loss, ep)
+            writer.add_scalar(f"{run.kind}/epsilon", learner.epsilon(), ep)
         if (ep + 1) % run.checkpoint_every == 0 or ep + 1 == run.episodes:
             blob = {"net": learner.net.state_dict(), "opt": learner.opt.state_dict()}
             torch.save({**blob, "steps": learner.steps, "episode": ep + 1}, ckpt.with_suffix(".tmp"))
@@ -104,7 +118,7 @@ def train_grasp(
         if progress is not None:
             progress(ep + 1, r)
     train_s = time.perf_counter() - t0
-    learner.save(out_dir / "grasp.pt")
+    learner.save(out_dir / f"{run.kind}.pt")
     rewards = []
     for k in range(run.eval_episodes):  # greedy, on episodes the training never drew
         hm = env.reset(np.random.default_rng([run.seed, 10**6 + k]))
@@ -117,7 +131,7 @@ def train_grasp(
         "run": asdict(run),
     }
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    plot_curve(log, out_dir / "learning.png", "grasp reward (eq. 1)")
+    plot_curve(log, out_dir / "learning.png", f"{run.kind} reward (eq. {1 if run.kind == 'grasp' else 2})")
     if writer is not None:
         writer.close()
     env.cell.close()
