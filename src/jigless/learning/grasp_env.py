@@ -15,6 +15,7 @@ import numpy as np
 
 from jigless.cad.plan import AssemblyPlan
 from jigless.cad.product import Product
+from jigless.errors import IKError
 from jigless.planning.tasks import Action, primitives
 from jigless.pose import Pose
 from jigless.runs.trial import knowledge_for
@@ -31,6 +32,13 @@ LOOK_STANDOFF_M = 0.18
 """Camera height above the part's top for the grasp heightmap [m]."""
 LIFTED_M = 0.01
 """A grasp counts only if the part rose at least this far [m]."""
+
+
+def jaw_yaw(rotation: int, rotations: int) -> float:
+    """The tool yaw [rad] of Q-map rotation ``rotation`` of ``rotations``: a parallel gripper is the same
+    turned by π, so the 2π/R steps are taken modulo π into [−π/2, π/2) (the wrist's comfortable range)."""
+    a = 2 * math.pi * rotation / rotations
+    return (a + math.pi / 2) % math.pi - math.pi / 2
 
 
 @dataclass(frozen=True)
@@ -89,13 +97,16 @@ class GraspEnv:
         assert self.hm is not None, "reset() first"
         k, row, col = action
         x, y = self.hm.cell_center(row, col)
-        yaw = 2 * math.pi * k / self.env.rotations
+        yaw = jaw_yaw(k, self.env.rotations)
         step = next(s for s in self.plan.steps if s.part == self.part)
         facts = self.kn.parts[self.part]
         g = {p.action: p for p in primitives(step, *step_geometry(step, self.kn))}[Action.GRASP].tcp_height
         cell, w = self.cell, self.world
         down = tool_down(yaw)
-        cell.move_to(Pose.from_arrays((x, y, facts.height + 0.05), down))
+        try:
+            cell.move_to(Pose.from_arrays((x, y, facts.height + 0.05), down))
+        except IKError:
+            return 0.0  # an action the arm cannot reach earns nothing
         cell.move_linear(Pose.from_arrays((x, y, g), down), speed_mps=0.15)
         body = w.part_body[self.part]
         centre = w.data.xpos[body][:2].copy()  # reward: the part's axis before the jaws close

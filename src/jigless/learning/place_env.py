@@ -16,6 +16,8 @@ import numpy as np
 
 from jigless.cad.plan import AssemblyPlan, JointType
 from jigless.cad.product import Product
+from jigless.errors import IKError
+from jigless.learning.grasp_env import jaw_yaw
 from jigless.planning.tasks import LIFT_M, Action, primitives
 from jigless.pose import Pose
 from jigless.runs.trial import knowledge_for
@@ -94,12 +96,15 @@ class PlaceEnv:
         assert self.hm is not None, "reset() first"
         rot, row, col = action
         x, y = self.hm.cell_center(row, col)
-        down = tool_down(2 * math.pi * rot / self.env.rotations)
+        down = tool_down(jaw_yaw(rot, self.env.rotations))
         step = self.plan.steps[self.k]
         prims = {p.action: p for p in primitives(step, *step_geometry(step, self.kn))}
         cell, w = self.cell, self.world
         place_z, seat_z = prims[Action.PLACE].tcp_height, prims[Action.INSERT].tcp_height
-        cell.move_to(Pose.from_arrays((x, y, place_z + 0.5 * LIFT_M), down))
+        try:
+            cell.move_to(Pose.from_arrays((x, y, place_z + 0.5 * LIFT_M), down))
+        except IKError:
+            return 0.0  # an action the arm cannot reach earns nothing
         cell.move_linear(Pose.from_arrays((x, y, place_z), down), speed_mps=0.15)
         seat = Pose.from_arrays((x, y, seat_z), down)
         cell.move_compliant(
