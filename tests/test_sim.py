@@ -58,7 +58,7 @@ def _robot_push_shaft(product, plan, force):
     from jigless.planning.tasks import Action, primitives
     from jigless.runs.trial import knowledge_for
     from jigless.skills.base import Memory
-    from jigless.skills.cad_guided import CadGrasp, _steps
+    from jigless.skills.cad_guided import CadGrasp, step_geometry
 
     cfg = CellConfig()
     w = build_world(product, plan, cfg)
@@ -71,7 +71,7 @@ def _robot_push_shaft(product, plan, force):
     kn = knowledge_for(product, plan, w, cfg)
     step = plan.steps[1]
     assert CadGrasp().run(cell, step, kn, Memory()).success_claimed
-    prims = {p.action: p for p in primitives(step, *_steps(step, kn))}
+    prims = {p.action: p for p in primitives(step, *step_geometry(step, kn))}
     b = w.data.xpos[w.part_body[plan.base]].copy()
     cell.move_to(Pose.from_arrays((b[0], b[1], prims[Action.PLACE].tcp_height), tool_down()))
     cell.move_compliant(
