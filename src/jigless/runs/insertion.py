@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from jigless.cad.plan import AssemblyPlan, JointType
-from jigless.cad.product import Product
+from jigless.cad.product import Part, Product
 from jigless.errors import ConfigError, JiglessError
 from jigless.pose import Pose
 from jigless.runs.trial import load
@@ -100,6 +100,7 @@ class ShaftHole:
     shaft_length: float
     base_height: float
     base_radius: float
+    chamfer: float
 
 
 def shaft_hole(product_path: str) -> ShaftHole:
@@ -123,7 +124,22 @@ def shaft_hole(product_path: str) -> ShaftHole:
         float(shaft.size[2]),
         float(base.size[2]),
         0.5 * float(min(base.size[0], base.size[1])),
+        _entry_chamfer(base, hole_d),
     )
+
+
+def _entry_chamfer(base: Part, hole_d: float) -> float:
+    """Radial size [m] of the conical entry of the hole (CAD: an inward cone that starts at the bore radius
+    and ends at the top face), 0 for a sharp edge."""
+    top = float(base.bbox_max[2])
+    r = 0.5 * hole_d
+    best = 0.0
+    for c in base.cones:
+        lo, hi = sorted((c.radius0, c.radius1))
+        z_ends = (c.origin[2], c.origin[2] + c.axis[2] * c.length)
+        if c.inward and abs(lo - r) < 2e-4 and max(z_ends) > top - 1e-4:
+            best = max(best, hi - lo)
+    return best
 
 
 def run_insertion_trial(config: InsertionTrialConfig, seed: int, index: int = 0) -> InsertionResult:
@@ -205,6 +221,7 @@ def stage_insertion(
         grasp_from_bottom_m=g,
         yaw_rad=yaw_rad,
         face_radius_m=sh.base_radius,
+        chamfer_m=sh.chamfer,
     )
     prep = Pose.from_arrays((area[0], area[1], sh.base_height + g + PREP_CLEARANCE_M), tool_down(yaw_rad))
     cell.move_to(prep)

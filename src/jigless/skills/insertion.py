@@ -66,6 +66,7 @@ class InsertionTask:
         grasp_from_bottom_m: commanded TCP height above the shaft's bottom face [m].
         yaw_rad: tool yaw [rad] of the grasp (the jaws close along the tool x axis).
         face_radius_m: outer radius of the holed part's top face (CAD) [m], for localising it.
+        chamfer_m: radial size of the hole's entry chamfer (CAD) [m]; 0 for a sharp edge.
     """
 
     hole_xy: tuple[float, float]
@@ -76,6 +77,7 @@ class InsertionTask:
     grasp_from_bottom_m: float
     yaw_rad: float
     face_radius_m: float = 0.04
+    chamfer_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -106,7 +108,11 @@ class InsertionParams:
         lissajous_freq: the Lissajous frequencies (a, b), coprime.
         free_speed_mps: TCP speed of moves out of contact [m/s].
         insert_speed_mps: reference speed of the final insertion [m/s]; insert_rot_stiffness: rotational
-            stiffness then [N·m/rad] (low, so that a residual tilt complies with the bore).
+            stiffness then [N·m/rad] (low, so that a residual tilt complies with the bore);
+            gentle_push_n, gentle_rot_stiffness: push [N] and rotational stiffness [N·m/rad] of the final
+            insertion into a hole whose CAD chamfer is under sharp_below_m [m] (measured on the chamferless
+            0.21 mm hole, jamming strategy: 5 N / 10 N·m/rad 9 of 12, 2 N / 4 N·m/rad 15 of 16; on the
+            chamfered one they cost 1.7 s a trial, so they are kept for sharp edges).
         localise: find the hole with the wrist camera first (else trust the nominal layout);
             look_standoff_m: camera height above the face for the first look [m]; look_refine: further,
             centred looks.
@@ -142,6 +148,9 @@ class InsertionParams:
     free_speed_mps: float = 0.25
     insert_speed_mps: float = 0.005
     insert_rot_stiffness: float = 10.0
+    gentle_push_n: float = 2.0
+    gentle_rot_stiffness: float = 4.0
+    sharp_below_m: float = 0.0002
     localise: bool = True
     look_standoff_m: float = 0.18
     look_refine: int = 0
@@ -155,8 +164,8 @@ class InsertionParams:
             raise ConfigError("push_force_n must exceed contact_force_n (N_Z > F_Z while translating)")
         if not 0.0 < self.done_fraction <= 1.0:
             raise ConfigError(f"done_fraction must lie in (0, 1], got {self.done_fraction}")
-        if self.force_limit_n <= self.insert_push_n:
-            raise ConfigError("force_limit_n must exceed insert_push_n")
+        if self.force_limit_n <= max(self.insert_push_n, self.gentle_push_n):
+            raise ConfigError("force_limit_n must exceed insert_push_n and gentle_push_n")
 
 
 @dataclass(frozen=True)
@@ -311,19 +320,29 @@ class _Run:
             self.info["hole_est_xy"] = None
 
     # ---- the final push ------------------------------------------------------------------------------
+    def insert_gains(self) -> tuple[float, float]:
+        """(push [N], rotational stiffness [N·m/rad]) for driving the shaft into this hole: the gentle pair
+        for a chamferless hole (CAD), where a sharp edge wedges a shaft that a chamfer would guide."""
+        p = self.p
+        if self.task.chamfer_m < p.sharp_below_m:
+            return p.gentle_push_n, p.gentle_rot_stiffness
+        return p.insert_push_n, p.insert_rot_stiffness
+
     def insert(self, xy: NDArray[np.float64]) -> bool:
-        """Push down under lateral admittance until the depth exceeds h_z (condition 3)."""
+        """Push down under lateral admittance until the depth exceeds h_z (condition 3), with
+        :meth:`insert_gains`."""
         self.phase("insert")
         p, t = self.p, self.task
         h_z = p.done_fraction * t.depth_m
         adm = Admittance(mass=0.5, damping=p.admittance_damping, stiffness=0.0)
         adm.axes[:] = (1.0, 1.0, 0.0)
         surface, g = t.surface_z, self.g
+        push, k_rot = self.insert_gains()
         r = self.compliant(
             self.tcp_at(xy, surface - t.depth_m - 0.002),
-            force=(0.0, 0.0, -p.insert_push_n),
+            force=(0.0, 0.0, -push),
             speed_mps=p.insert_speed_mps,
-            stiffness=(_k3(p.lateral_stiffness, p.insert_stiffness), p.insert_rot_stiffness),
+            stiffness=(_k3(p.lateral_stiffness, p.insert_stiffness), k_rot),
             admittance=adm,
             timeout_s=self.left(),
             stop_tol_m=0.0,
@@ -456,7 +475,7 @@ def _jamming(run: _Run) -> bool:
     run.compliant(  # Step 4
         Pose.from_arrays(here, run.quat),
         force=(0.0, 0.0, -p.push_force_n),
-        stiffness=(_k3(p.lateral_stiffness, 0.0), p.insert_rot_stiffness),
+        stiffness=(_k3(p.lateral_stiffness, 0.0), run.insert_gains()[1]),
         admittance=adm,
         timeout_s=p.translate_s,
         stop_tol_m=0.0,
@@ -537,7 +556,7 @@ def _stand_up(run: _Run, alpha: float) -> None:
             Pose.from_arrays(goal, run.quat),
             force=(0.0, 0.0, -p.push_force_n),
             speed_mps=p.lateral_speed_mps,
-            stiffness=(_k3(p.lateral_stiffness, p.insert_stiffness), p.insert_rot_stiffness),
+            stiffness=(_k3(p.lateral_stiffness, p.insert_stiffness), run.insert_gains()[1]),
             admittance=adm,
             timeout_s=0.05,
         )
