@@ -10,6 +10,7 @@ from jigless.errors import ConfigError
 from jigless.pose import Pose
 from jigless.runs.insertion import InsertionTrialConfig, run_insertion_trial, shaft_hole, stage_insertion
 from jigless.samples import sample_path
+from jigless.samples.peghole import PEGHOLE_VARIANTS
 from jigless.sim.config import precision_cell
 from jigless.sim.controllers import Admittance
 from jigless.sim.randomize import draw_insertion_conditions
@@ -195,3 +196,10 @@ def test_bench_seed001_quick_reports_the_papers_figures(tmp_path):
     assert s["mean_max_force_n"] > 0.0
     for f in ("figure8.png", "grasp_learning.png", "grasp_learning.csv", "trials.jsonl"):
         assert (tmp_path / f).exists(), f
+
+
+def test_the_entry_chamfer_is_read_from_the_cad():
+    for name, p in PEGHOLE_VARIANTS.items():
+        sh = shaft_hole(str(sample_path(name)))
+        assert sh.chamfer == pytest.approx(p.chamfer * 1e-3, abs=1e-6), name
+        assert sh.hole_d - sh.shaft_d == pytest.approx(p.clearance * 1e-3, abs=1e-7)

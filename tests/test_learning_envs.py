@@ -1,0 +1,42 @@
+"""The grasp and place learning environments (seed 000 §IV.C): executed actions earn equations (1) and (2)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from jigless.learning.grasp_env import GraspEnv, GraspEnvConfig, jaw_yaw
+from jigless.learning.place_env import PlaceEnv, PlaceEnvConfig
+from jigless.sim.config import CellConfig
+
+
+def test_jaw_yaw_stays_in_the_wrists_half_turn():
+    yaws = [jaw_yaw(k, 16) for k in range(16)]
+    assert all(-math.pi / 2 <= y < math.pi / 2 for y in yaws)
+    assert jaw_yaw(0, 16) == 0.0 and jaw_yaw(8, 16) == pytest.approx(0.0, abs=1e-12)  # π apart: one grasp
+
+
+def test_a_grasp_at_the_parts_centre_earns_more_than_one_at_its_rim(plastic):
+    product, plan = plastic
+    env = GraspEnv(product, plan, CellConfig(), GraspEnvConfig())
+    rng = np.random.default_rng(0)
+    hm = env.reset(rng, part="top")
+    rows, cols = np.nonzero(hm.data > 0.002)
+    centre = (0, int(np.rint(rows.mean())), int(np.rint(cols.mean())))
+    assert env.step(centre) > 0.8
+    hm = env.reset(rng, part="top")
+    rows, cols = np.nonzero(hm.data > 0.002)
+    k = int(np.argmax(cols))  # the part's edge
+    assert env.step((0, int(rows[k]), int(cols[k]))) < 0.5
+    env.cell.close()
+
+
+def test_a_place_at_the_target_earns_1_and_3_mm_off_earns_0(plastic):
+    product, plan = plastic
+    env = PlaceEnv(product, plan, CellConfig(), PlaceEnvConfig())
+    rng = np.random.default_rng(1)
+    for off, want in ((0.0, 1.0), (0.003, 0.0)):
+        hm = env.reset(rng, k=2)  # the spring onto the shaft
+        row, col = hm.cell_of(env.target_xy[0] + off, env.target_xy[1])
+        assert env.step((0, row, col)) == want
+    env.cell.close()
