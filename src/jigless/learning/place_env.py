@@ -18,6 +18,7 @@ from jigless.cad.plan import AssemblyPlan, JointType
 from jigless.cad.product import Product
 from jigless.errors import IKError
 from jigless.learning.grasp_env import jaw_yaw
+from jigless.learning.stn_data import REFERENCE_CROP_M, REFERENCE_STANDOFF_M
 from jigless.planning.tasks import LIFT_M, Action, primitives
 from jigless.pose import Pose
 from jigless.runs.trial import knowledge_for
@@ -30,21 +31,30 @@ from jigless.skills.base import Memory
 from jigless.skills.cad_guided import CadGrasp, step_geometry
 from jigless.skills.localize import camera_over
 
-LOOK_STANDOFF_M = 0.22
-"""Camera height above the target's top for the place heightmap [m]."""
-
 
 @dataclass(frozen=True)
 class PlaceEnvConfig:
-    """crop_m, pixels: the heightmap [m], [px]; rotations: R; eps_th: equation (2)'s tolerance [m];
-    random_target: displace the target by up to displacement_m [m] (the paper's failing setting)."""
+    """crop_m, pixels: the heightmap [m], [px] — the STN's reference view, so that the STN can align a
+    displaced target to what the place model was trained on; rotations: R; eps_th: equation (2)'s
+    tolerance [m]; random_target: displace the target by up to displacement_m [m] (the paper's failing
+    setting)."""
 
-    crop_m: float = 0.08
+    crop_m: float = REFERENCE_CROP_M
     pixels: int = 224
     rotations: int = 16
     eps_th: float = 0.001
     random_target: bool = False
     displacement_m: float = 0.05
+
+
+def look_at_area(cell: Cell, area: tuple[float, float], crop_m: float, pixels: int) -> Heightmap:
+    """The heightmap of the assembly area as the STN's references see it: the wrist camera
+    :data:`REFERENCE_STANDOFF_M` above the table over the area (a held part hangs out of its view)."""
+    here = cell.tool_pose().p
+    safe = max(here[2], REFERENCE_STANDOFF_M - 0.06)
+    cell.move_linear(Pose.from_arrays((here[0], here[1], safe), tool_down()), 0.25)
+    cell.move_to(camera_over(cell, area, REFERENCE_STANDOFF_M))
+    return heightmap(cell.capture_depth(), area, crop_m, pixels)
 
 
 class PlaceEnv:
@@ -78,11 +88,7 @@ class PlaceEnv:
         # the moving part at its feeder slot, picked by the CAD-guided grasp (a stable, centred grasp)
         place_upright(w, self.product.part(step.part), self.kn.feeder_xy[step.part])
         CadGrasp().run(cell, step, self.kn, Memory())
-        lift = max(f.top_z for f in self.kn.parts.values()) + LIFT_M
-        here = cell.tool_pose().p
-        cell.move_linear(Pose.from_arrays((here[0], here[1], lift + LOOK_STANDOFF_M), tool_down()), 0.25)
-        cell.move_to(camera_over(cell, area, lift + LOOK_STANDOFF_M))
-        self.hm = heightmap(cell.capture_depth(), area, self.env.crop_m, self.env.pixels)
+        self.hm = look_at_area(cell, area, self.env.crop_m, self.env.pixels)
         return self.hm
 
     def case(self) -> str:

@@ -8,8 +8,17 @@ from jigless.errors import UnknownNameError
 from jigless.skills.base import Skill
 from jigless.skills.cad_guided import CadGrasp, CadPlaceInsert
 
+
+def _learned(use_stn: bool) -> tuple[Skill, Skill]:
+    from jigless.skills.learned import learned_skills  # torch is imported only when asked for
+
+    return learned_skills(use_stn)
+
+
 SKILL_SETS: dict[str, Callable[[], tuple[Skill, Skill]]] = {
     "baseline": lambda: (CadGrasp(), CadPlaceInsert()),
+    "learned": lambda: _learned(True),
+    "learned-no-stn": lambda: _learned(False),
 }
 
 
