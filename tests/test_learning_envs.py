@@ -36,7 +36,7 @@ def test_a_place_at_the_target_earns_1_and_3_mm_off_earns_0(plastic):
     env = PlaceEnv(product, plan, CellConfig(), PlaceEnvConfig())
     rng = np.random.default_rng(1)
     for off, want in ((0.0, 1.0), (0.003, 0.0)):
-        hm = env.reset(rng, k=2)  # the spring onto the shaft
+        hm = env.reset(rng, k=3)  # the top onto the shaft (a snap fit)
         row, col = hm.cell_of(env.target_xy[0] + off, env.target_xy[1])
         assert env.step((0, row, col)) == want
     env.cell.close()
