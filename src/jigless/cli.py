@@ -372,16 +372,7 @@ def bench_sim_speed(
     from jigless.bench.sim_speed import sim_speed
 
     os.environ.setdefault("MUJOCO_GL", "egl")
-    res = sim_speed(_product_path(file), repeats=repeats)
-    if as_json:
-        sys.stdout.write(json.dumps(res, indent=2) + "\n")
-        return
-    t = Table(title="sim-speed")
-    t.add_column("measure")
-    t.add_column("value", justify="right")
-    for k, v in res.items():
-        t.add_row(k, f"{v:.3f}" if isinstance(v, float) else str(v))
-    out.print(t)
+    _print_measures(sim_speed(_product_path(file), repeats=repeats), "sim-speed", as_json, 3)
 
 
 @bench_app.command("inference")
@@ -392,15 +383,19 @@ def bench_inference(
     """Time of one grasp/place decision (16 rotations, 224×224) and one STN estimate on one CPU core."""
     from jigless.bench.inference import inference
 
-    res = inference(repeats=repeats)
+    _print_measures(inference(repeats=repeats), "inference, one core, one torch thread (median)", as_json, 2)
+
+
+def _print_measures(res: dict[str, Any], title: str, as_json: bool, digits: int) -> None:
+    """A bench's measures as JSON on stdout or as a table."""
     if as_json:
         sys.stdout.write(json.dumps(res, indent=2) + "\n")
         return
-    t = Table(title="inference, one core, one torch thread (median)")
+    t = Table(title=title)
     t.add_column("measure")
     t.add_column("value", justify="right")
     for k, v in res.items():
-        t.add_row(k, f"{v:.2f}" if isinstance(v, float) else str(v))
+        t.add_row(k, f"{v:.{digits}f}" if isinstance(v, float) else str(v))
     out.print(t)
 
 

@@ -34,6 +34,19 @@ def quat_mul(a: ArrayLike, b: ArrayLike) -> Vec:
     )
 
 
+def quat_slerp(a: ArrayLike, b: ArrayLike, s: float) -> Vec:
+    """Spherical interpolation from quaternion a (s = 0) to b (s = 1), along the shorter arc."""
+    qa, qb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    d = float(np.dot(qa, qb))
+    if d < 0:
+        qb, d = -qb, -d
+    if d > 0.9995:
+        r = qa + s * (qb - qa)
+        return np.asarray(r / np.linalg.norm(r))
+    th = float(np.arccos(d))
+    return np.asarray((np.sin((1 - s) * th) * qa + np.sin(s * th) * qb) / np.sin(th))
+
+
 def quat_conj(q: ArrayLike) -> Vec:
     w, x, y, z = np.asarray(q, dtype=float)
     return np.array([w, -x, -y, -z])

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from jigless.runs.campaign import append_jsonl, map_trials, trial_seed, write_json
-from jigless.runs.insertion import InsertionResult, InsertionTrialConfig, run_insertion_trial
+from jigless.runs.insertion import InsertionResult, InsertionTrialConfig, insertion_job
 from jigless.samples import sample_path
 from jigless.samples.peghole import PEGHOLE_VARIANTS
 from jigless.skills.insertion import STRATEGIES
@@ -29,11 +29,6 @@ ROW_KEYS = (
 )
 
 
-def _job(args: tuple[InsertionTrialConfig, int, int]) -> InsertionResult:
-    cfg, seed, index = args
-    return run_insertion_trial(cfg, seed, index)
-
-
 def run_trials(
     cfg: InsertionTrialConfig,
     trials: int,
@@ -47,7 +42,7 @@ def run_trials(
     every strategy meets the same deviations and angles); each one appended to ``record`` as it ends."""
     jobs = [(cfg, trial_seed(seed, i), i) for i in range(trials)]
     out = []
-    for r in map_trials(_job, jobs, workers):
+    for r in map_trials(insertion_job, jobs, workers):
         out.append(r)
         if record is not None:
             append_jsonl(record, {**(tag or {}), **r.to_dict()})

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from jigless.runs.campaign import map_trials, trial_seed
-from jigless.runs.insertion import InsertionResult, InsertionTrialConfig, run_insertion_trial, shaft_hole
+from jigless.runs.insertion import InsertionTrialConfig, insertion_job, shaft_hole
 from jigless.skills.grasp_choice import GraspCandidate, GraspQ, grasp_candidates, reward
 
 
@@ -33,11 +33,6 @@ class GraspQRun:
     candidates: int = 5
     batch: int = 4
     seed: int = 7
-
-
-def _job(args: tuple[InsertionTrialConfig, int, int]) -> InsertionResult:
-    cfg, seed, index = args
-    return run_insertion_trial(cfg, seed, index)
 
 
 def train_grasp_q(
@@ -64,7 +59,7 @@ def train_grasp_q(
             )
             for k, a in enumerate(actions)
         ]
-        for a, res in zip(actions, map_trials(_job, jobs, workers), strict=True):
+        for a, res in zip(actions, map_trials(insertion_job, jobs, workers), strict=True):
             r = reward(res.error is None, res.time_s if res.success else float("inf"), run.time_threshold_s)
             q.update(a, r)
             history.append(

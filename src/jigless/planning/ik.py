@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import math
-
 import mink
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
 from jigless.errors import IKError
-from jigless.pose import Pose
+from jigless.pose import Pose, quat_slerp
 
 POSITION_TOL_M = 1e-5
 """IK convergence: position error [m]."""
@@ -57,9 +55,7 @@ class ArmIK:
         for k in range(1, HOMOTOPY_STEPS + 1):
             s = k / HOMOTOPY_STEPS
             p = start.position + s * (np.asarray(target.position) - start.position)
-            q = self._solve(
-                Pose.from_arrays(p, _slerp(np.asarray(start.quat), np.asarray(target.quat), s)), q
-            )
+            q = self._solve(Pose.from_arrays(p, quat_slerp(start.quat, target.quat, s)), q)
         return q
 
     def fk(self, q: NDArray[np.float64]) -> Pose:
@@ -97,14 +93,3 @@ class ArmIK:
 
 HOMOTOPY_STEPS = 6
 """Intermediate targets of a far IK solve."""
-
-
-def _slerp(a: NDArray[np.float64], b: NDArray[np.float64], s: float) -> NDArray[np.float64]:
-    d = float(np.dot(a, b))
-    if d < 0:
-        b, d = -b, -d
-    if d > 0.9995:
-        r = a + s * (b - a)
-        return np.asarray(r / np.linalg.norm(r))
-    th = math.acos(d)
-    return np.asarray((math.sin((1 - s) * th) * a + math.sin(s * th) * b) / math.sin(th))

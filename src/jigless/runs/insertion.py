@@ -195,6 +195,11 @@ def run_insertion_trial(config: InsertionTrialConfig, seed: int, index: int = 0)
     )
 
 
+def insertion_job(args: tuple[InsertionTrialConfig, int, int]) -> InsertionResult:
+    """``run_insertion_trial(config, seed, index)`` of one (config, seed, index) job, for a process pool."""
+    return run_insertion_trial(*args)
+
+
 def stage_insertion(
     sh: ShaftHole,
     cfg: CellConfig,

@@ -20,7 +20,7 @@ from jigless.errors import ConfigError, IKError, SimulationError
 from jigless.planning.ik import ArmIK
 from jigless.planning.motion import CollisionChecker, transfer_path
 from jigless.planning.trajectory import QUINTIC_PEAK, quintic, through
-from jigless.pose import Pose
+from jigless.pose import Pose, quat_slerp
 from jigless.sim.config import CellConfig
 from jigless.sim.controllers import Admittance, CartesianImpedance, JointMode
 from jigless.sim.ft import Payload, WristFT
@@ -283,7 +283,7 @@ class Cell:
         for k in range(1, n + 1):
             s = k / n
             p = start.p + s * (pose.p - start.p)
-            quat = _slerp(start.q, pose.q, s)
+            quat = quat_slerp(start.q, pose.q, s)
             q = self._ik.solve(Pose.from_arrays(p, quat), q)
             wps.append(q)
         way = np.array(wps)
@@ -442,17 +442,6 @@ def _mat2quat(mat: NDArray[np.float64]) -> NDArray[np.float64]:
     q = np.empty(4)
     mujoco.mju_mat2Quat(q, np.asarray(mat, dtype=float).ravel())
     return q
-
-
-def _slerp(a: NDArray[np.float64], b: NDArray[np.float64], s: float) -> NDArray[np.float64]:
-    d = float(np.dot(a, b))
-    if d < 0:
-        b, d = -b, -d
-    if d > 0.9995:
-        r = a + s * (b - a)
-        return r / np.linalg.norm(r)
-    th = math.acos(d)
-    return (math.sin((1 - s) * th) * a + math.sin(s * th) * b) / math.sin(th)
 
 
 __all__ = ["TCP_OFFSET_M", "TOOL_DOWN", "Cell", "IKError", "MotionResult", "tool_down"]
