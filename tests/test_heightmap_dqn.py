@@ -62,6 +62,15 @@ def test_the_action_prior_never_selects_an_empty_pixel():
         q = rng.normal(size=(16, *h.shape))
         _k, i, j = best_action(q, prior)
         assert h[i, j] > 0
+    # a ring shows the table through its middle: its centre is in the part's footprint, the outside is not
+    yy, xx = np.mgrid[:64, :64]
+    rr = (yy - 32) ** 2 + (xx - 32) ** 2
+    ring = np.where((rr <= 144) & (rr >= 64), 0.02, 0.0).astype(np.float32)
+    prior = action_prior(ring)
+    assert prior[32, 32] and not prior[2, 2] and not prior[32, 50]
+    q = np.zeros((4, 64, 64))
+    q[:, 2, 2] = 10.0  # the best Q outside the part is never taken
+    assert best_action(q, prior)[1:] != (2, 2)
     learner = Learner(seed=2, eps_start=1.0, eps_end=1.0)  # always exploring
     h, _c = _scene(rng)
     for _ in range(50):

@@ -28,6 +28,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from numpy.typing import NDArray
+from scipy.ndimage import binary_fill_holes
 from torch import nn
 
 
@@ -47,9 +48,17 @@ def place_reward(dx: float, dy: float, dz: float | None, eps_th: float = 0.001) 
     return 1.0 if ok else 0.0
 
 
-def action_prior(heightmap: NDArray[np.floating[Any]], threshold_m: float = 0.002) -> NDArray[np.bool_]:
-    """Equation (3): 1 where the heightmap shows something (height above ``threshold_m`` [m]), else 0."""
-    return np.asarray(heightmap) > threshold_m
+def action_prior(
+    heightmap: NDArray[np.floating[Any]], threshold_m: float = 0.002, fill_holes: bool = True
+) -> NDArray[np.bool_]:
+    """Equation (3): 1 where a part is (height above ``threshold_m`` [m]), else 0. With ``fill_holes``
+    the part's whole footprint counts, enclosed holes included: a ring or a bored part shows the table
+    through its middle, yet its centre is where it is grasped or placed on — only background connected to
+    the map's border is empty."""
+    mask = np.asarray(heightmap) > threshold_m
+    if fill_holes:
+        mask = binary_fill_holes(mask)
+    return np.asarray(mask, dtype=bool)
 
 
 def rotation_grid(angle: float, size: tuple[int, int], batch: int = 1) -> torch.Tensor:
