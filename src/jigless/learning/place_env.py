@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jigless.cad.plan import AssemblyPlan, JointType
-from jigless.cad.product import Product
+from jigless.cad.plan import AssemblyPlan, AssemblyStep, JointType
+from jigless.cad.product import Part, Product
 from jigless.errors import IKError
 from jigless.learning.grasp_env import jaw_yaw
 from jigless.learning.stn_data import REFERENCE_CROP_M, REFERENCE_STANDOFF_M
@@ -23,9 +23,10 @@ from jigless.planning.tasks import LIFT_M, Action, primitives
 from jigless.pose import Pose
 from jigless.runs.trial import knowledge_for
 from jigless.sim.cell import Cell, tool_down
+from jigless.sim.collision import turned_model
 from jigless.sim.config import CellConfig
 from jigless.sim.heightmap import Heightmap, heightmap
-from jigless.sim.staging import place_upright, stage_assembled
+from jigless.sim.staging import hold_in_gripper, place_upright, stage_assembled
 from jigless.sim.world import build_world
 from jigless.skills.base import Memory
 from jigless.skills.cad_guided import CadGrasp, step_geometry
@@ -37,7 +38,9 @@ class PlaceEnvConfig:
     """crop_m, pixels: the heightmap [m], [px] — the STN's reference view, so that the STN can align a
     displaced target to what the place model was trained on; rotations: R; eps_th: equation (2)'s
     tolerance [m]; random_target: displace the target by up to displacement_m [m] (the paper's failing
-    setting)."""
+    setting); pick: pick the moving part from its feeder with the CAD-guided grasp each episode (else it is
+    put straight into the jaws at its CAD grasp height, ≈ 2× faster; the paper trains "with a stably
+    grasped part")."""
 
     crop_m: float = REFERENCE_CROP_M
     pixels: int = 224
@@ -45,6 +48,20 @@ class PlaceEnvConfig:
     eps_th: float = 0.001
     random_target: bool = False
     displacement_m: float = 0.05
+    pick: bool = False
+
+
+def grip_radius(part: Part, height_m: float) -> float:
+    """Outer radius [m] of a turned part ``height_m`` [m] above its bottom (where the jaws close)."""
+    tm = turned_model(part)
+    if tm is None:
+        return 0.5 * float(min(part.size[0], part.size[1]))
+    z = height_m - 0.5 * float(part.size[2])  # band heights are about the part's bbox centre
+    for b in tm.bands:
+        if b.z0 - 1e-9 <= z <= b.z1 + 1e-9:
+            f = (z - b.z0) / max(b.z1 - b.z0, 1e-12)
+            return float(b.r_out0 + f * (b.r_out1 - b.r_out0))
+    return float(max(b.r_out0 for b in tm.bands))
 
 
 def look_at_area(cell: Cell, area: tuple[float, float], crop_m: float, pixels: int) -> Heightmap:
@@ -85,11 +102,29 @@ class PlaceEnv:
         cell.release()
         stage_assembled(w, self.product, self.plan, at, steps=self.k)
         step = self.plan.steps[self.k]
-        # the moving part at its feeder slot, picked by the CAD-guided grasp (a stable, centred grasp)
-        place_upright(w, self.product.part(step.part), self.kn.feeder_xy[step.part])
-        CadGrasp().run(cell, step, self.kn, Memory())
+        if self.env.pick:  # the moving part from its feeder slot, by the CAD-guided grasp
+            place_upright(w, self.product.part(step.part), self.kn.feeder_xy[step.part])
+            CadGrasp().run(cell, step, self.kn, Memory())
+        else:  # a stable, centred grasp at the CAD grasp height, staged
+            self._hold(step)
         self.hm = look_at_area(cell, area, self.env.crop_m, self.env.pixels)
         return self.hm
+
+    def _hold(self, step: AssemblyStep) -> None:
+        """Put the moving part into the jaws as the CAD-guided grasp leaves it, high over the area."""
+        cell, w = self.cell, self.world
+        part = self.product.part(step.part)
+        facts = self.kn.parts[step.part]
+        prims = {p.action: p for p in primitives(step, *step_geometry(step, self.kn))}
+        g = prims[Action.GRASP].tcp_height  # parts stand on the table: the TCP height is above their bottom
+        lift = max(f.top_z for f in self.kn.parts.values()) + LIFT_M
+        area = self.cfg.assembly_area
+        cell.move_to(Pose.from_arrays((area[0], area[1] + 0.1, lift + g), tool_down()))
+        hold_in_gripper(
+            w, step.part, facts.height, 2 * grip_radius(part, g), g, 0.0, self.cfg.gripper.stroke_m
+        )
+        cell.grip()
+        cell.set_payload(facts.mass, (0.0, 0.0, g - (facts.com_z - facts.bottom_z)))
 
     def case(self) -> str:
         """What this episode is about (for the log): the moving part."""
