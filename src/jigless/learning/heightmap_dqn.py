@@ -6,9 +6,11 @@ to H×W and rotated back: a pixel-wise Q-map per rotation. An action is a pixel 
 the grasp or place height z comes from CAD (the paper's 6-D → 3-D reduction).
 
 The backbone is chosen for two CPU cores, not a DenseNet-121: the rotated maps are average-pooled 2×, then
-three stride-2 convolutions (16–32 channels), one dilated 3×3 convolution and a 1×1 head (≈ 23 k
-parameters; overall stride 16, receptive field ≈ 130 px of the 224 px map, i.e. a whole part at 0.36 mm
-a pixel). 16 rotations of a 224×224 map are one batch of 16 small images.
+three stride-2 convolutions (16–32 channels), one 3×3 convolution dilated by 4 and a 1×1 head (≈ 23 k
+parameters; overall stride 16, receptive field ≈ 160 px of the 224 px map, so that the centre of the 50 mm
+bottom part, 140 px across at 0.36 mm a pixel, sees both its edges; with dilation 2, ≈ 100 px, it did not —
+though the wider field alone did not make the grasp model learn that part: 0 of 73 training grasps on it
+succeeded either way). 16 rotations of a 224×224 map are one batch of 16 small images.
 
 Learning (the choices, since the paper leaves them open): every grasp or place attempt ends its episode
 (the next state does not depend on the action), so the Q-target is the reward itself (γ = 0, no target
@@ -94,7 +96,7 @@ class HeightmapQNet(nn.Module):
             nn.ReLU(),
             nn.Conv2d(c2, c3, 3, stride=2, padding=1),
             nn.ReLU(),
-            nn.Conv2d(c3, c3, 3, padding=2, dilation=2),
+            nn.Conv2d(c3, c3, 3, padding=4, dilation=4),
             nn.ReLU(),
             nn.Conv2d(c3, 1, 1),
         )
