@@ -313,9 +313,10 @@ def _train_q(
     product = read_step(_product_path(file))
     plan = _analyze(product)
     random_target = bool(kw.pop("random_target", False))
+    cad_prior = bool(kw.pop("cad_prior", False))
     run = QTrainRun(kind=kind, episodes=episodes, seed=seed, **kw)
     if kind == "place":
-        run = replace(run, place_env=replace(run.place_env, random_target=random_target))
+        run = replace(run, place_env=replace(run.place_env, random_target=random_target, cad_prior=cad_prior))
     t0 = time.perf_counter()
     with Progress(
         TextColumn(f"training {kind}"),
@@ -357,9 +358,20 @@ def train_place_cmd(
     resume: Annotated[bool, typer.Option(help="Continue from the checkpoint in --out.")] = True,
     prior: Annotated[bool, typer.Option(help="Explore and act within the action prior (eq. 3-4).")] = True,
     random_target: Annotated[bool, typer.Option(help="Displace the target by up to 5 cm.")] = False,
+    cad_prior: Annotated[bool, typer.Option(help="Act only on the receiving part's CAD top face.")] = False,
 ) -> None:
     """Train the heightmap deep-Q place model (seed 000 §III.D) with a grasped part over its target."""
-    _train_q("place", file, episodes, seed, out_dir, resume, use_prior=prior, random_target=random_target)
+    _train_q(
+        "place",
+        file,
+        episodes,
+        seed,
+        out_dir,
+        resume,
+        use_prior=prior,
+        random_target=random_target,
+        cad_prior=cad_prior,
+    )
 
 
 @bench_app.command("sim-speed")

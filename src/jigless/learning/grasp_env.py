@@ -86,6 +86,10 @@ class GraspEnv:
         self.hm = heightmap(cell.capture_depth(), slot, self.env.crop_m, self.env.pixels)
         return self.hm
 
+    def prior(self, hm: Heightmap) -> None:
+        """Equation (3)'s prior (no CAD-informed one for grasping)."""
+        return None
+
     def case(self) -> str:
         """What this episode is about (for the log)."""
         return self.part

@@ -176,9 +176,18 @@ class Learner:
         f = min(1.0, self.steps / max(1, self.eps_steps))
         return self.eps_start + f * (self.eps_end - self.eps_start)
 
-    def act(self, heightmap: NDArray[np.floating[Any]], greedy: bool = False) -> tuple[int, int, int]:
-        """An action (rotation, row, column): random (within the prior, if used) with probability ε."""
-        prior = action_prior(heightmap) if self.use_prior else None
+    def act(
+        self,
+        heightmap: NDArray[np.floating[Any]],
+        greedy: bool = False,
+        prior: NDArray[np.bool_] | None = None,
+    ) -> tuple[int, int, int]:
+        """An action (rotation, row, column): random (within the prior, if used) with probability ε. The
+        prior is equation (3)'s unless one is given (e.g. a CAD-informed one)."""
+        if prior is None and self.use_prior:
+            prior = action_prior(heightmap)
+        elif not self.use_prior:
+            prior = None
         h, w = heightmap.shape
         r = self.net.cfg.rotations
         if not greedy and self.rng.uniform() < self.epsilon():

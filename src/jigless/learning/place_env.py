@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import binary_fill_holes
 
 from jigless.cad.plan import AssemblyPlan, AssemblyStep, JointType
 from jigless.cad.product import Part, Product
@@ -40,7 +42,9 @@ class PlaceEnvConfig:
     tolerance [m]; random_target: displace the target by up to displacement_m [m] (the paper's failing
     setting); pick: pick the moving part from its feeder with the CAD-guided grasp each episode (else it is
     put straight into the jaws at its CAD grasp height, ≈ 2× faster; the paper trains "with a stably
-    grasped part")."""
+    grasped part"); cad_prior: act only where the heightmap shows the receiving part's top face at its CAD
+    height (± 1.5 mm) instead of equation (3)'s "anything above the table" — CAD knowledge narrowing the
+    action space, as the paper's title promises, but not its equation (3)."""
 
     crop_m: float = REFERENCE_CROP_M
     pixels: int = 224
@@ -49,6 +53,7 @@ class PlaceEnvConfig:
     random_target: bool = False
     displacement_m: float = 0.05
     pick: bool = False
+    cad_prior: bool = False
 
 
 def grip_radius(part: Part, height_m: float) -> float:
@@ -72,6 +77,10 @@ def look_at_area(cell: Cell, area: tuple[float, float], crop_m: float, pixels: i
     cell.move_linear(Pose.from_arrays((here[0], here[1], safe), tool_down()), 0.25)
     cell.move_to(camera_over(cell, area, REFERENCE_STANDOFF_M))
     return heightmap(cell.capture_depth(), area, crop_m, pixels)
+
+
+CAD_PRIOR_BAND_M = 0.0015
+"""Half width of the height band of the CAD-informed place prior [m]."""
 
 
 class PlaceEnv:
@@ -125,6 +134,17 @@ class PlaceEnv:
         )
         cell.grip()
         cell.set_payload(facts.mass, (0.0, 0.0, g - (facts.com_z - facts.bottom_z)))
+
+    def prior(self, hm: Heightmap) -> NDArray[np.bool_] | None:
+        """The CAD-informed action prior of this episode (None: equation (3)'s)."""
+        if not self.env.cad_prior:
+            return None
+        step = self.plan.steps[self.k]
+        recv = self.kn.parts[step.joint.receiving or self.plan.base]
+        base = self.kn.parts[self.plan.base]
+        top = recv.top_z - base.bottom_z
+        mask = np.abs(hm.data - top) < CAD_PRIOR_BAND_M
+        return np.asarray(binary_fill_holes(mask), dtype=bool) if mask.any() else None
 
     def case(self) -> str:
         """What this episode is about (for the log): the moving part."""

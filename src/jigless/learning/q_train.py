@@ -99,7 +99,7 @@ def train_q(
         learner.rng = np.random.default_rng([run.seed, ep, 1])
         ts = env.cell.time
         hm = env.reset(rng)
-        a = learner.act(hm.data)
+        a = learner.act(hm.data, prior=env.prior(hm))
         r = env.step(a)
         learner.remember(hm.data, a, r)
         loss = learner.learn()
@@ -122,7 +122,7 @@ def train_q(
     rewards = []
     for k in range(run.eval_episodes):  # greedy, on episodes the training never drew
         hm = env.reset(np.random.default_rng([run.seed, 10**6 + k]))
-        rewards.append(env.step(learner.act(hm.data, greedy=True)))
+        rewards.append(env.step(learner.act(hm.data, greedy=True, prior=env.prior(hm))))
     metrics = {
         "episodes": run.episodes,
         "train_s": train_s,
