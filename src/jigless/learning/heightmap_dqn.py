@@ -149,7 +149,9 @@ class Transition:
 
 
 class Learner:
-    """ε-greedy deep Q-learning with a bounded replay buffer, seeded; one-step targets (the reward)."""
+    """ε-greedy deep Q-learning with a bounded replay buffer, seeded; one-step targets (the reward).
+    ``positive_fraction`` of each replay batch (besides the newest transition) is drawn from the rewarded
+    transitions, for sparse rewards."""
 
     def __init__(
         self,
@@ -161,6 +163,7 @@ class Learner:
         eps_end: float = 0.05,
         eps_steps: int = 300,
         use_prior: bool = True,
+        positive_fraction: float = 0.0,
     ) -> None:
         torch.manual_seed(seed)
         self.net = HeightmapQNet(cfg)
@@ -170,6 +173,7 @@ class Learner:
         self.capacity, self.batch = buffer, batch
         self.eps_start, self.eps_end, self.eps_steps = eps_start, eps_end, eps_steps
         self.use_prior = use_prior
+        self.positive_fraction = positive_fraction
         self.steps = 0
 
     def epsilon(self) -> float:
@@ -213,6 +217,10 @@ class Learner:
         idx = [len(self.buffer) - 1]
         if len(self.buffer) > 1:
             idx += self.rng.integers(len(self.buffer) - 1, size=self.batch - 1).tolist()
+        rewarded = [i for i, t in enumerate(self.buffer) if t.reward > 0]
+        n_pos = round(self.positive_fraction * (len(idx) - 1))
+        if rewarded and n_pos:  # sparse rewards: rewarded transitions are replayed more often
+            idx[1 : 1 + n_pos] = self.rng.choice(rewarded, size=n_pos).tolist()
         loss = torch.zeros(())
         for i in idx:
             t = self.buffer[i]

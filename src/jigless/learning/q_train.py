@@ -34,7 +34,9 @@ from jigless.sim.config import CellConfig
 class QTrainRun:
     """kind: "grasp" or "place"; episodes: training episodes; eval_episodes: greedy tests at the end;
     buffer, batch: replay; eps_*: the linear ε schedule; use_prior: explore and act within the action
-    prior (eq. 3–4); checkpoint_every: episodes between checkpoints; seed; env settings of each kind."""
+    prior (eq. 3–4); positive_fraction: share of each replay batch drawn from rewarded transitions;
+    updates_per_episode: optimiser steps per episode; checkpoint_every: episodes between checkpoints; seed;
+    env settings of each kind."""
 
     kind: str = "grasp"
     episodes: int = 500
@@ -45,6 +47,8 @@ class QTrainRun:
     eps_end: float = 0.05
     eps_steps: int = 300
     use_prior: bool = True
+    positive_fraction: float = 0.0
+    updates_per_episode: int = 1
     checkpoint_every: int = 50
     seed: int = 0
     grasp_env: GraspEnvConfig = field(default_factory=GraspEnvConfig)
@@ -79,7 +83,15 @@ def train_q(
     else:
         raise ConfigError(f"unknown model kind {run.kind!r}; valid: grasp, place")
     learner = Learner(
-        run.net, run.seed, run.buffer, run.batch, run.eps_start, run.eps_end, run.eps_steps, run.use_prior
+        run.net,
+        run.seed,
+        run.buffer,
+        run.batch,
+        run.eps_start,
+        run.eps_end,
+        run.eps_steps,
+        run.use_prior,
+        run.positive_fraction,
     )
     ckpt = out_dir / "checkpoint.pt"
     log = out_dir / "episodes.csv"
@@ -102,7 +114,7 @@ def train_q(
         a = learner.act(hm.data, prior=env.prior(hm))
         r = env.step(a)
         learner.remember(hm.data, a, r)
-        loss = learner.learn()
+        loss = float(np.mean([learner.learn() for _ in range(run.updates_per_episode)]))
         with log.open("a") as f:
             f.write(
                 f"{ep},{env.case()},{r:.5f},{loss:.6f},{learner.epsilon():.4f},{env.cell.time - ts:.3f}\n"
