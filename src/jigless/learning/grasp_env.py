@@ -113,12 +113,12 @@ class GraspEnv:
             return 0.0  # an action the arm cannot reach earns nothing
         cell.move_linear(Pose.from_arrays((x, y, g), down), speed_mps=0.15)
         body = w.part_body[self.part]
-        centre = w.data.xpos[body][:2].copy()  # reward: the part's axis before the jaws close
-        rest_z = float(w.data.xpos[body][2])
+        centre = w.data.xpos[body][:2].copy()  # oracle-ok: reward, the part's axis before the jaws close
+        rest_z = float(w.data.xpos[body][2])  # oracle-ok: reward
         cell.grip()
         tcp = cell.tool_pose().p[:2]
         cell.move_linear(Pose.from_arrays((x, y, g + 0.03), down), speed_mps=0.25)
-        lifted = float(w.data.xpos[body][2]) > rest_z + LIFTED_M
+        lifted = float(w.data.xpos[body][2]) > rest_z + LIFTED_M  # oracle-ok: reward
         cell.release()
         if not lifted:
             return 0.0

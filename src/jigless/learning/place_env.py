@@ -31,7 +31,7 @@ from jigless.sim.heightmap import Heightmap, heightmap
 from jigless.sim.staging import hold_in_gripper, place_upright, stage_assembled
 from jigless.sim.world import build_world
 from jigless.skills.base import Memory
-from jigless.skills.cad_guided import CadGrasp, step_geometry
+from jigless.skills.cad_guided import CadGrasp, place_insert_at, step_geometry
 from jigless.skills.localize import camera_over
 
 
@@ -159,25 +159,15 @@ class PlaceEnv:
         x, y = self.hm.cell_center(row, col)
         down = tool_down(jaw_yaw(rot, self.env.rotations))
         step = self.plan.steps[self.k]
-        prims = {p.action: p for p in primitives(step, *step_geometry(step, self.kn))}
-        cell, w = self.cell, self.world
-        place_z, seat_z = prims[Action.PLACE].tcp_height, prims[Action.INSERT].tcp_height
+        w = self.world
         try:
-            cell.move_to(Pose.from_arrays((x, y, place_z + 0.5 * LIFT_M), down))
+            place_insert_at(self.cell, step, self.kn, (x, y), down)
         except IKError:
             return 0.0  # an action the arm cannot reach earns nothing
-        cell.move_linear(Pose.from_arrays((x, y, place_z), down), speed_mps=0.15)
-        seat = Pose.from_arrays((x, y, seat_z), down)
-        cell.move_compliant(
-            seat, force=(0.0, 0.0, -prims[Action.INSERT].force_n), speed_mps=0.03, timeout_s=2.0
-        )
-        cell.release()
-        cell.set_payload(0.0)
-        cell.move_linear(Pose.from_arrays((x, y, place_z + LIFT_M), down), speed_mps=0.25)
         # reward: part A against the part it mates with, in the CAD frame of the assembly
-        a = w.data.xpos[w.part_body[step.part]]
+        a = w.data.xpos[w.part_body[step.part]]  # oracle-ok: reward
         recv = step.joint.receiving or self.plan.base
-        b = w.data.xpos[w.part_body[recv]]
+        b = w.data.xpos[w.part_body[recv]]  # oracle-ok: reward
         off = np.asarray(step.offset_from_base) - np.asarray(self._offset(recv))
         rel = a - b - off
         dz = None if step.joint.type == JointType.BASE else float(rel[2])

@@ -25,6 +25,7 @@ from jigless.sim.evaluation import place_success, step_error
 from jigless.sim.randomize import displace_part, draw_insertion_conditions
 from jigless.sim.staging import hold_in_gripper, stage_assembled
 from jigless.sim.world import World, build_world
+from jigless.skills.grasp_choice import torque_minimising_grasp
 from jigless.skills.insertion import InsertionParams, InsertionTask, run_strategy
 
 PREP_CLEARANCE_M = 0.015
@@ -144,8 +145,6 @@ def _entry_chamfer(base: Part, hole_d: float) -> float:
 
 def run_insertion_trial(config: InsertionTrialConfig, seed: int, index: int = 0) -> InsertionResult:
     """Run one insertion trial; never raises for a failed insertion (the result says what failed)."""
-    from jigless.skills.grasp_choice import torque_minimising_grasp
-
     t_wall = time.perf_counter()
     sh = shaft_hole(config.product_path)
     rng = np.random.default_rng(seed)

@@ -6,8 +6,8 @@ from __future__ import annotations
 from jigless.cad.plan import AssemblyStep, JointType
 from jigless.planning.tasks import LIFT_M, Action, primitives
 from jigless.pose import Pose
-from jigless.sim.cell import Cell, tool_down
-from jigless.skills.base import Knowledge, Memory, SkillResult
+from jigless.sim.cell import Cell, MotionResult, tool_down
+from jigless.skills.base import Knowledge, Memory, PartFacts, SkillResult
 from jigless.skills.localize import locate
 
 FEEDER_SEARCH_M = 0.045
@@ -45,16 +45,8 @@ class CadGrasp:
         xy = locate(cell, facts.height, knowledge.feeder_xy[step.part], FEEDER_SEARCH_M, facts.outer_radius)
         if xy is None:
             return SkillResult(False, cell.time - t0, {"reason": "part not found at its feeder"})
-        g = prims[Action.GRASP].tcp_height
-        down = tool_down()
         cell.release()
-        cell.move_to(Pose.from_arrays((xy[0], xy[1], facts.height + 0.05), down))
-        cell.move_linear(Pose.from_arrays((xy[0], xy[1], g), down), speed_mps=0.15)
-        cell.grip()
-        width = cell.gripper_width()
-        # the held part's weight, from CAD, for the wrist sensor's gravity compensation (tool z points down)
-        cell.set_payload(facts.mass, (0.0, 0.0, g - (facts.com_z - facts.bottom_z)))
-        cell.move_linear(Pose.from_arrays((xy[0], xy[1], facts.height + LIFT_M), down), speed_mps=0.25)
+        width = grasp_at(cell, facts, prims[Action.GRASP].tcp_height, xy, tool_down())
         ok = abs(width - 2 * facts.outer_radius) < GRASP_WIDTH_TOL_M
         return SkillResult(ok, cell.time - t0, {"located_xy": xy, "jaw_width_m": width})
 
@@ -68,7 +60,6 @@ class CadPlaceInsert:
     def run(self, cell: Cell, step: AssemblyStep, knowledge: Knowledge, memory: Memory) -> SkillResult:
         t0 = cell.time
         facts = knowledge.parts[step.part]
-        prims = {p.action: p for p in primitives(step, *step_geometry(step, knowledge))}
         down = tool_down()
         j = step.joint
         lift_z = (
@@ -90,22 +81,49 @@ class CadPlaceInsert:
             off = (facts.axis_xy[0] - recv.axis_xy[0], facts.axis_xy[1] - recv.axis_xy[1])
             target = (found[0] + off[0], found[1] + off[1])
             info["located_xy"] = found
-        place_z = prims[Action.PLACE].tcp_height
-        seat_z = prims[Action.INSERT].tcp_height
-        cell.move_to(Pose.from_arrays((target[0], target[1], place_z + LIFT_M * 0.5), down))
-        cell.move_linear(Pose.from_arrays((target[0], target[1], place_z), down), speed_mps=0.15)
-        seat = Pose.from_arrays((target[0], target[1], seat_z), down)
-        if j.type == JointType.BASE:
-            res = cell.move_linear(seat.translated((0, 0, 0.001)), speed_mps=0.05)
-        else:
-            res = cell.move_compliant(
-                seat, force=(0.0, 0.0, -prims[Action.INSERT].force_n), speed_mps=0.03, timeout_s=2.0
-            )
-        reached = abs(cell.tool_pose().position[2] - seat_z) < INSERT_TOL_M
-        cell.release()
-        cell.set_payload(0.0)
-        cell.move_linear(Pose.from_arrays((target[0], target[1], lift_z + LIFT_M), down), speed_mps=0.25)
+        reached, res = place_insert_at(cell, step, knowledge, target, down)
         if j.type == JointType.BASE:
             memory.base_xy = target
         info["reached"] = bool(res.reached)
         return SkillResult(reached, cell.time - t0, info)
+
+
+Quat = tuple[float, float, float, float]
+
+
+def grasp_at(cell: Cell, facts: PartFacts, tcp_z: float, xy: tuple[float, float], down: Quat) -> float:
+    """The top-down grasp motion: over the part, down to ``tcp_z`` [m], close, declare the payload (CAD mass
+    and centre of mass, tool z down), lift; returns the jaw width [m] the jaws stopped at."""
+    cell.move_to(Pose.from_arrays((xy[0], xy[1], facts.height + 0.05), down))
+    cell.move_linear(Pose.from_arrays((xy[0], xy[1], tcp_z), down), speed_mps=0.15)
+    cell.grip()
+    width = cell.gripper_width()
+    cell.set_payload(facts.mass, (0.0, 0.0, tcp_z - (facts.com_z - facts.bottom_z)))
+    cell.move_linear(Pose.from_arrays((xy[0], xy[1], facts.height + LIFT_M), down), speed_mps=0.25)
+    return width
+
+
+def place_insert_at(
+    cell: Cell, step: AssemblyStep, kn: Knowledge, target: tuple[float, float], down: Quat
+) -> tuple[bool, MotionResult]:
+    """The place-and-insert motion of ``step`` at TCP ``target`` (x, y) [m]: above, down to the CAD place
+    height, then straight down for the base, compliant (with the CAD push) for the others; release, lift
+    clear of the product. Returns (seated within INSERT_TOL_M, the insertion's motion result)."""
+    prims = {p.action: p for p in primitives(step, *step_geometry(step, kn))}
+    lift_z = max(f.top_z for f in kn.parts.values()) - kn.parts[kn.plan.base].bottom_z
+    place_z = prims[Action.PLACE].tcp_height
+    seat_z = prims[Action.INSERT].tcp_height
+    cell.move_to(Pose.from_arrays((target[0], target[1], place_z + LIFT_M * 0.5), down))
+    cell.move_linear(Pose.from_arrays((target[0], target[1], place_z), down), speed_mps=0.15)
+    seat = Pose.from_arrays((target[0], target[1], seat_z), down)
+    if step.joint.type == JointType.BASE:
+        res = cell.move_linear(seat.translated((0, 0, 0.001)), speed_mps=0.05)
+    else:
+        res = cell.move_compliant(
+            seat, force=(0.0, 0.0, -prims[Action.INSERT].force_n), speed_mps=0.03, timeout_s=2.0
+        )
+    reached = abs(cell.tool_pose().position[2] - seat_z) < INSERT_TOL_M
+    cell.release()
+    cell.set_payload(0.0)
+    cell.move_linear(Pose.from_arrays((target[0], target[1], lift_z + LIFT_M), down), speed_mps=0.25)
+    return reached, res

@@ -221,7 +221,17 @@ class _Run:
 
     def depth(self) -> float:
         """Depth of the shaft's bottom below the entry face [m], from the kinematics and the shaft model."""
-        return self.task.surface_z - (self.cell.tool_pose().p[2] - self.g)
+        return self.depth_at(self.cell.tool_pose().p)
+
+    def depth_at(self, tcp: NDArray[np.float64]) -> float:
+        """The shaft bottom's depth below the entry face [m] with the TCP at ``tcp`` [m]."""
+        return float(self.task.surface_z - (tcp[2] - self.g))
+
+    def lateral_admittance(self) -> Admittance:
+        """An admittance that yields sideways only (the insertion axis stays force-controlled)."""
+        adm = Admittance(mass=0.5, damping=self.p.admittance_damping, stiffness=0.0)
+        adm.axes[:] = (1.0, 1.0, 0.0)
+        return adm
 
     def tcp_at(self, xy: NDArray[np.float64] | tuple[float, float], bottom_z: float) -> Pose:
         return Pose.from_arrays((float(xy[0]), float(xy[1]), bottom_z + self.g), self.quat)
@@ -334,29 +344,25 @@ class _Run:
         self.phase("insert")
         p, t = self.p, self.task
         h_z = p.done_fraction * t.depth_m
-        adm = Admittance(mass=0.5, damping=p.admittance_damping, stiffness=0.0)
-        adm.axes[:] = (1.0, 1.0, 0.0)
-        surface, g = t.surface_z, self.g
         push, k_rot = self.insert_gains()
         r = self.compliant(
-            self.tcp_at(xy, surface - t.depth_m - 0.002),
+            self.tcp_at(xy, t.surface_z - t.depth_m - 0.002),
             force=(0.0, 0.0, -push),
             speed_mps=p.insert_speed_mps,
             stiffness=(_k3(p.lateral_stiffness, p.insert_stiffness), k_rot),
-            admittance=adm,
+            admittance=self.lateral_admittance(),
             timeout_s=self.left(),
             stop_tol_m=0.0,
-            guard=lambda _w, x: surface - (x[2] - g) > h_z,
+            guard=lambda _w, x: self.depth_at(x) > h_z,
         )
         return r.stopped
 
     def press_along(self, path: NDArray[np.float64], stop_depth: float) -> bool:
         """Follow ``path`` ((x, y) [m] points) at the entry face, pressing with N_Z, until the shaft drops
         ``stop_depth`` [m] below the face."""
-        p, t = self.p, self.task
+        p = self.p
         z = self.cell.tool_pose().p[2]
         pts = np.column_stack([path, np.full(len(path), z)])
-        surface, g = t.surface_z, self.g
         r = self.compliant(
             Pose.from_arrays(pts[-1], self.quat),
             path=pts,
@@ -364,7 +370,7 @@ class _Run:
             speed_mps=p.lateral_speed_mps,
             stiffness=(_k3(p.lateral_stiffness, 0.0), 60.0),
             timeout_s=0.2,
-            guard=lambda _w, x: surface - (x[2] - g) > stop_depth,
+            guard=lambda _w, x: self.depth_at(x) > stop_depth,
         )
         return r.stopped
 
@@ -456,21 +462,17 @@ def _jamming(run: _Run) -> bool:
     equation (15), and the insertion goes on under admittance until the depth exceeds h_z."""
     t, p, cell = run.task, run.p, run.cell
     run.touch_down(run.hole, t.surface_z)  # Steps 1–3
-    surface, g = t.surface_z, run.g
     jam: list[float] = []
-    dm = p.jam_moment_change_nm
-
-    stall = JamWatch(dm, p.stall_m, round(p.stall_s / cell.control_dt))
+    jams = JamWatch(p, cell.control_dt)
 
     def watch(w: NDArray[np.float64], x: NDArray[np.float64]) -> bool:
-        depth = surface - (x[2] - g)
-        if stall.update(w, depth) and depth > p.jam_min_depth_m:
+        depth = run.depth_at(x)
+        if jams.update(w, depth):
             jam.append(depth)  # condition 2
             return True
         return depth > p.engaged_m
 
-    adm = Admittance(mass=0.5, damping=p.admittance_damping, stiffness=0.0)
-    adm.axes[:] = (1.0, 1.0, 0.0)
+    adm = run.lateral_admittance()
     here = cell.tool_pose().p
     run.compliant(  # Step 4
         Pose.from_arrays(here, run.quat),
@@ -498,12 +500,13 @@ def _jamming(run: _Run) -> bool:
 
 
 class JamWatch:
-    """Bidirectional-jamming detection on a stream of samples: condition 2 (the lateral moment changes by
-    more than ``moment_change_nm`` [N·m] between samples) or a stall (the depth grows by less than
-    ``stall_m`` [m] over ``window`` samples while pushed)."""
+    """Bidirectional-jamming detection on a stream of control-step samples (seed 001 condition 2): with the
+    shaft deeper than ``jam_min_depth_m``, the lateral moment changes by more than ``jam_moment_change_nm``
+    between samples, or the pushed shaft stalls (sinks less than ``stall_m`` in ``stall_s``)."""
 
-    def __init__(self, moment_change_nm: float, stall_m: float, window: int) -> None:
-        self.dm, self.stall_m, self.window = moment_change_nm, stall_m, max(1, window)
+    def __init__(self, p: InsertionParams, dt: float) -> None:
+        self.dm, self.stall_m, self.min_depth = p.jam_moment_change_nm, p.stall_m, p.jam_min_depth_m
+        self.window = max(1, round(p.stall_s / dt))
         self.prev: tuple[float, float] | None = None
         self.depths: list[float] = []
 
@@ -514,7 +517,7 @@ class JamWatch:
         self.prev = m
         self.depths.append(depth)
         stalled = len(self.depths) > self.window and depth - self.depths[-1 - self.window] < self.stall_m
-        return jump or stalled
+        return (jump or stalled) and depth > self.min_depth
 
 
 def jam_in_trace(
@@ -522,10 +525,9 @@ def jam_in_trace(
 ) -> int | None:
     """The first sample of a recorded compliant-move trace (rows: t, TCP x, y, z, tool wrench) at which the
     jamming strategy would detect a jam, or None."""
-    watch = JamWatch(p.jam_moment_change_nm, p.stall_m, round(p.stall_s / dt))
+    watch = JamWatch(p, dt)
     for i, row in enumerate(trace):
-        depth = surface_z - (row[3] - protrusion_m)
-        if watch.update(row[4:10], depth) and depth > p.jam_min_depth_m:
+        if watch.update(row[4:10], surface_z - (row[3] - protrusion_m)):
             return i
     return None
 
@@ -540,8 +542,7 @@ def _stand_up(run: _Run, alpha: float) -> None:
     lean = Pose.from_arrays((0.0, 0.0, 0.0), run.quat).rotation @ np.array([0.0, sign, 0.0])
     lean_xy = lean[:2] / max(float(np.linalg.norm(lean[:2])), 1e-9)
     steps = max(1, math.ceil(alpha / math.radians(p.unjam_step_deg)))
-    adm = Admittance(mass=0.5, damping=p.admittance_damping, stiffness=0.0)
-    adm.axes[:] = (1.0, 1.0, 0.0)
+    adm = run.lateral_admittance()
     a_k = alpha
     for k in range(steps):
         a_next = alpha * (1.0 - (k + 1) / steps)

@@ -20,12 +20,17 @@ from jigless.learning.heightmap_dqn import HeightmapQNet, Learner, action_prior,
 from jigless.learning.place_env import PlaceEnvConfig, look_at_area
 from jigless.learning.stn import SpatialTransformer, compensate, warp
 from jigless.learning.stn import load as load_stn
-from jigless.planning.tasks import LIFT_M, Action, primitives
-from jigless.pose import Pose
+from jigless.planning.tasks import Action, primitives
 from jigless.sim.cell import Cell, tool_down
 from jigless.sim.heightmap import heightmap
 from jigless.skills.base import Knowledge, Memory, SkillResult
-from jigless.skills.cad_guided import GRASP_WIDTH_TOL_M, INSERT_TOL_M, CadPlaceInsert, step_geometry
+from jigless.skills.cad_guided import (
+    GRASP_WIDTH_TOL_M,
+    CadPlaceInsert,
+    grasp_at,
+    place_insert_at,
+    step_geometry,
+)
 from jigless.skills.localize import camera_over
 
 PACKAGE_WEIGHTS = Path(__file__).resolve().parent.parent / "weights"
@@ -72,13 +77,7 @@ class LearnedGrasp:
             k, row, col = best_action(self.net(torch.from_numpy(hm.data)), prior)
         x, y = hm.cell_center(row, col)
         down = tool_down(jaw_yaw(k, self.env.rotations))
-        g = prims[Action.GRASP].tcp_height
-        cell.move_to(Pose.from_arrays((x, y, facts.height + 0.05), down))
-        cell.move_linear(Pose.from_arrays((x, y, g), down), speed_mps=0.15)
-        cell.grip()
-        width = cell.gripper_width()
-        cell.set_payload(facts.mass, (0.0, 0.0, g - (facts.com_z - facts.bottom_z)))
-        cell.move_linear(Pose.from_arrays((x, y, facts.height + LIFT_M), down), speed_mps=0.25)
+        width = grasp_at(cell, facts, prims[Action.GRASP].tcp_height, (x, y), down)
         ok = abs(width - 2 * facts.outer_radius) < GRASP_WIDTH_TOL_M
         return SkillResult(ok, cell.time - t0, {"action": (k, row, col), "jaw_width_m": width})
 
@@ -121,19 +120,8 @@ class LearnedPlace:
                 x, y = hm.cell_center(row, col)
                 phi = 2 * np.pi * k / self.env.rotations
         info["place_xy"] = (round(x, 6), round(y, 6))
-        prims = {p.action: p for p in primitives(step, *step_geometry(step, knowledge))}
         down = tool_down((phi + np.pi / 2) % np.pi - np.pi / 2)  # the jaws are symmetric under a half turn
-        place_z, seat_z = prims[Action.PLACE].tcp_height, prims[Action.INSERT].tcp_height
-        cell.move_to(Pose.from_arrays((x, y, place_z + 0.5 * LIFT_M), down))
-        cell.move_linear(Pose.from_arrays((x, y, place_z), down), speed_mps=0.15)
-        seat = Pose.from_arrays((x, y, seat_z), down)
-        cell.move_compliant(
-            seat, force=(0.0, 0.0, -prims[Action.INSERT].force_n), speed_mps=0.03, timeout_s=2.0
-        )
-        reached = abs(cell.tool_pose().position[2] - seat_z) < INSERT_TOL_M
-        cell.release()
-        cell.set_payload(0.0)
-        cell.move_linear(Pose.from_arrays((x, y, place_z + LIFT_M), down), speed_mps=0.25)
+        reached, _res = place_insert_at(cell, step, knowledge, (x, y), down)
         return SkillResult(reached, cell.time - t0, info)
 
 
