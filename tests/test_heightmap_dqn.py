@@ -33,6 +33,20 @@ def test_q_maps_come_one_per_rotation_at_the_heightmap_size():
     assert q.shape == (16, 60, 44)
 
 
+def test_a_training_step_evaluates_only_its_rotation_and_heads_are_separate_tasks():
+    torch.manual_seed(0)
+    net = HeightmapQNet(QNetConfig(rotations=8, heads=3, init_q=1.0))
+    h = torch.zeros(64, 64)
+    h[20:40, 25:45] = 0.02
+    full = net(h, head=2)
+    part = net(h, rotations=[5, 1], head=2)
+    torch.testing.assert_close(part, full[[5, 1]], atol=1e-5, rtol=0)
+    assert not torch.allclose(net(h, head=0), full)  # each task has its own head
+    with torch.no_grad():
+        untried = float(net(torch.zeros(64, 64), head=1).mean())
+    assert abs(untried - 1.0) < 0.2  # optimism: an untried action starts near init_q
+
+
 @pytest.mark.parametrize("turns", [1, -1])
 def test_rotating_the_heightmap_rotates_the_argmax(turns):
     torch.manual_seed(0)
@@ -124,3 +138,23 @@ def test_save_and_load_round_trip(tmp_path):
     x = torch.from_numpy(h)
     torch.testing.assert_close(net(x), learner.net(x))
     assert net.cfg.rotations == 8
+
+
+def test_the_separable_bicubic_upsampling_is_torchs_bicubic():
+    import torch.nn.functional as F
+
+    from jigless.learning.heightmap_dqn import _bicubic_matrix
+
+    q = torch.rand(3, 14, 20)
+    up = _bicubic_matrix(14, 56).T @ q @ _bicubic_matrix(20, 80)
+    ref = F.interpolate(q[:, None], size=(56, 80), mode="bicubic", align_corners=False)[:, 0]
+    torch.testing.assert_close(up, ref, atol=1e-5, rtol=0)
+
+
+def test_a_blurred_decision_takes_the_middle_of_a_plateau_not_its_edge():
+    q = np.zeros((2, 40, 40), np.float32)
+    q[1, 10:21, 10:21] = 1.0  # every pixel of the square earned the same reward
+    q[1, 10, 10] = 1.01  # its luckiest pixel sits at the corner
+    assert best_action(q)[1:] == (10, 10)
+    k, i, j = best_action(q, smooth_px=2.0)
+    assert k == 1 and abs(i - 15) <= 1 and abs(j - 15) <= 1

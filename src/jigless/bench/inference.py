@@ -11,7 +11,13 @@ import numpy as np
 import torch
 
 from jigless.bench.sim_speed import pin_one_core
-from jigless.learning.heightmap_dqn import HeightmapQNet, QNetConfig, action_prior, best_action
+from jigless.learning.heightmap_dqn import (
+    DECISION_SMOOTH_PX,
+    HeightmapQNet,
+    QNetConfig,
+    action_prior,
+    best_action,
+)
 from jigless.learning.stn import SpatialTransformer, STNConfig
 
 
@@ -41,7 +47,7 @@ def inference(repeats: int = 30, pixels: int = 224, rotations: int = 16) -> dict
 
         def decide() -> None:
             with torch.no_grad():
-                best_action(net(x), prior)
+                best_action(net(x), prior, DECISION_SMOOTH_PX)  # as the learned skills decide
 
         stn = SpatialTransformer(STNConfig(image_px=pixels)).eval()
         img = torch.from_numpy(hm)[None, None]

@@ -90,6 +90,10 @@ class GraspEnv:
         """Equation (3)'s prior (no CAD-informed one for grasping)."""
         return None
 
+    def head(self) -> int:
+        """The Q-network head of this episode: the grasp model has one."""
+        return 0
+
     def case(self) -> str:
         """What this episode is about (for the log)."""
         return self.part

@@ -1,22 +1,30 @@
 """A fully convolutional deep-Q network over depth heightmaps, in the VPG family (seed 000 §III.C–D).
 
 The heightmap (1×H×W, metres above the table) is rotated to R orientations (16 by default, as VPG), each
-rotated copy goes through one small fully convolutional trunk, and each output map is upsampled bilinearly
-to H×W and rotated back: a pixel-wise Q-map per rotation. An action is a pixel (x, y) and a rotation φ;
-the grasp or place height z comes from CAD (the paper's 6-D → 3-D reduction).
+rotated copy goes through one small fully convolutional network, and each output map is upsampled to H×W
+and rotated back: a pixel-wise Q-map per rotation. An action is a pixel (x, y) and a rotation φ; the grasp
+or place height z comes from CAD (the paper's 6-D → 3-D reduction).
 
-The backbone is chosen for two CPU cores, not a DenseNet-121: the rotated maps are average-pooled 2×, then
-three stride-2 convolutions (16–32 channels), one 3×3 convolution dilated by 4 and a 1×1 head (≈ 23 k
-parameters; overall stride 16, receptive field ≈ 160 px of the 224 px map, so that the centre of the 50 mm
-bottom part, 140 px across at 0.36 mm a pixel, sees both its edges; with dilation 2, ≈ 100 px, it did not —
-though the wider field alone did not make the grasp model learn that part: 0 of 73 training grasps on it
-succeeded either way). 16 rotations of a 224×224 map are one batch of 16 small images.
+The backbone is chosen for two CPU cores, not a DenseNet-121: the rotated copies are sampled at half
+resolution, then three stride-2 convolutions (16–32 channels) and one 3×3 convolution dilated by 4
+(receptive field ≈ 160 px of the 224 px map, so that the centre of the 50 mm bottom part, 140 px across at
+0.36 mm a pixel, sees both its edges). A feature-pyramid decoder adds the coarse (1/16) features, upsampled,
+to the first convolution's (1/4) through 1×1 lateral convolutions; the 1/4-resolution Q-map is upsampled
+bicubically (≈ 24 k parameters). Before, the Q-map was the bilinear upsampling of a 14×14 map, whose maxima
+can only lie on that grid's nodes — 11 mm apart on the place view, against the ±1.5 mm a place must hit;
+the 1/4 map has nodes 2.9 mm apart there, and a bicubic interpolant's maxima can lie between its nodes.
+(A decoder to 1/2 resolution through concatenations and 1×1 convolutions took 48 ms a decision on one
+core, over the 20 ms budget.) 16 rotations of a 224×224 map are one batch of 16 small images; a training
+step evaluates only the rotation it updates.
 
 Learning (the choices, since the paper leaves them open): every grasp or place attempt ends its episode
 (the next state does not depend on the action), so the Q-target is the reward itself (γ = 0, no target
-network needed); experience replay with prioritised-by-recency sampling is replaced by uniform sampling
-from a bounded buffer; ε-greedy exploration decays linearly; the loss is the Huber loss at the chosen pixel
-and rotation only, as in VPG.
+network needed); experience replay samples uniformly from a bounded buffer (optionally a share from the
+rewarded transitions, for the sparse place reward); ε-greedy exploration decays linearly; the loss is the
+Huber loss at the chosen pixel and rotation only, as in VPG. The head's bias starts at ``init_q``
+(optimism: an untried action looks good until tried, so the greedy choice sweeps the prior instead of
+repeating one failure; zero head weights as well — every action exactly at ``init_q`` — made the sweep
+slower: 0 rewards in 73 episodes against 40 with random head weights).
 """
 
 from __future__ import annotations
@@ -30,7 +38,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from numpy.typing import NDArray
-from scipy.ndimage import binary_fill_holes
+from scipy.ndimage import binary_fill_holes, gaussian_filter
 from torch import nn
 
 
@@ -71,15 +79,26 @@ def rotation_grid(angle: float, size: tuple[int, int], batch: int = 1) -> torch.
     return F.affine_grid(theta, [batch, 1, size[0], size[1]], align_corners=False)
 
 
+def _bicubic_matrix(n_in: int, n_out: int) -> torch.Tensor:
+    """(n_in, n_out): row i is where input sample i goes under bicubic upsampling along one axis."""
+    eye = torch.eye(n_in).reshape(n_in, 1, n_in, 1)
+    return F.interpolate(eye, size=(n_out, 1), mode="bicubic", align_corners=False)[:, 0, :, 0]
+
+
 @dataclass(frozen=True)
 class QNetConfig:
     """rotations: R; channels: trunk widths; downsample: the rotated heightmaps are average-pooled by this
-    before the trunk (the Q-maps are upsampled back to full size); lr: Adam learning rate."""
+    before the trunk (the Q-maps are upsampled back to full size); lr: Adam learning rate; init_q: the
+    head's initial bias (the Q-value of an untried action, optimism for exploration); heads: output heads
+    on the shared network, one per task the model serves (the place model has one per placing step of the
+    plan — the skill knows which step it is on — the grasp model one)."""
 
     rotations: int = 16
     channels: tuple[int, int, int] = (16, 32, 32)
     downsample: int = 2
     lr: float = 1e-3
+    init_q: float = 0.0
+    heads: int = 1
 
 
 class HeightmapQNet(nn.Module):
@@ -89,22 +108,34 @@ class HeightmapQNet(nn.Module):
         super().__init__()
         self.cfg = cfg or QNetConfig()
         c1, c2, c3 = self.cfg.channels
+        self.stem = nn.Sequential(nn.Conv2d(1, c1, 5, stride=2, padding=2), nn.ReLU())  # 1/4
         self.trunk = nn.Sequential(
-            nn.Conv2d(1, c1, 5, stride=2, padding=2),
+            nn.Conv2d(c1, c2, 3, stride=2, padding=1),  # 1/8
             nn.ReLU(),
-            nn.Conv2d(c1, c2, 3, stride=2, padding=1),
-            nn.ReLU(),
-            nn.Conv2d(c2, c3, 3, stride=2, padding=1),
+            nn.Conv2d(c2, c3, 3, stride=2, padding=1),  # 1/16
             nn.ReLU(),
             nn.Conv2d(c3, c3, 3, padding=4, dilation=4),
             nn.ReLU(),
-            nn.Conv2d(c3, 1, 1),
         )
+        self.lateral16 = nn.Conv2d(c3, 16, 1)  # feature-pyramid decoder: coarse + fine, added
+        self.lateral4 = nn.Conv2d(c1, 16, 1)
+        self.heads = nn.ModuleList(nn.Conv2d(16, 1, 1) for _ in range(self.cfg.heads))
+        for h in self.heads:
+            assert isinstance(h, nn.Conv2d) and h.bias is not None
+            nn.init.constant_(h.bias, self.cfg.init_q)
         self._grids: dict[tuple[int, int, int], tuple[torch.Tensor, torch.Tensor]] = {}
+        self._ups: dict[tuple[int, int, int, int], tuple[torch.Tensor, torch.Tensor]] = {}
 
     def angles(self) -> list[float]:
         r = self.cfg.rotations
         return [2 * math.pi * k / r for k in range(r)]
+
+    def _upsampling(self, h0: int, w0: int, h: int, w: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """Matrices (h0×h, w0×w) of bicubic upsampling along each axis (exactly F.interpolate's)."""
+        key = (h0, w0, h, w)
+        if key not in self._ups:
+            self._ups[key] = (_bicubic_matrix(h0, h), _bicubic_matrix(w0, w))
+        return self._ups[key]
 
     def _rot_grids(self, h: int, w: int) -> tuple[torch.Tensor, torch.Tensor]:
         key = (h, w, self.cfg.rotations)
@@ -114,31 +145,57 @@ class HeightmapQNet(nn.Module):
             self._grids[key] = (fwd, back)
         return self._grids[key]
 
-    def forward(self, heightmap: torch.Tensor) -> torch.Tensor:
-        """(H, W) or (1, H, W) heightmap [m] → (R, H, W) Q-maps; map k is for the tool turned by 2πk/R."""
+    def forward(
+        self, heightmap: torch.Tensor, rotations: list[int] | None = None, head: int = 0
+    ) -> torch.Tensor:
+        """(H, W) or (1, H, W) heightmap [m] → (R, H, W) Q-maps of output ``head``; map k is for the tool
+        turned by 2πk/R. With ``rotations``, only those maps (in that order): what a training step needs."""
         x = heightmap.reshape(1, 1, *heightmap.shape[-2:]).float()
         h, w = x.shape[-2:]
-        fwd, back = self._rot_grids(h, w)
-        rotated = F.grid_sample(x.expand(len(fwd), 1, h, w), fwd, align_corners=False)
-        if self.cfg.downsample > 1:
-            rotated = F.avg_pool2d(rotated, self.cfg.downsample)
-        q = self.trunk(rotated * 50.0)  # heights of centimetres → order-one inputs
-        q = F.interpolate(q, size=(h, w), mode="bilinear", align_corners=False)
+        d = self.cfg.downsample  # the rotated copies are sampled at 1/d resolution directly
+        fwd, back = self._rot_grids(h // d, w // d)[0], self._rot_grids(h, w)[1]
+        if rotations is not None:
+            fwd, back = fwd[rotations], back[rotations]
+        z = F.grid_sample(x.expand(len(fwd), 1, h, w), fwd, align_corners=False) * 50.0  # cm → order one
+        f4 = self.stem(z)
+        f16 = self.trunk(f4)
+        up = F.interpolate(self.lateral16(f16), size=f4.shape[-2:], mode="bilinear", align_corners=False)
+        q = self.heads[head](F.relu(up + self.lateral4(f4)))
+        mh, mw = self._upsampling(q.shape[-2], q.shape[-1], h, w)
+        q = (mh.T @ q[:, 0] @ mw)[:, None]  # bicubic, separable: ≈ 6× faster than F.interpolate here
         q = F.grid_sample(q, back, align_corners=False)
         return q[:, 0]
 
 
 def best_action(
-    q: torch.Tensor | NDArray[np.floating[Any]], prior: NDArray[np.bool_] | None = None
+    q: torch.Tensor | NDArray[np.floating[Any]],
+    prior: NDArray[np.bool_] | None = None,
+    smooth_px: float = 0.0,
 ) -> tuple[int, int, int]:
-    """Equation (4): (rotation, row, column) of the largest Q·AP; without a prior, of the largest Q."""
+    """Equation (4): (rotation, row, column) of the largest Q·AP; without a prior, of the largest Q.
+
+    With ``smooth_px`` > 0 the pixel is the argmax of the best-rotation map blurred by a Gaussian of that
+    σ [px] (then the best rotation there): the middle of a high-value region rather than its luckiest pixel.
+    A place succeeds anywhere within ≈ ±0.7 mm of its mate, every such pixel earned the same reward, and the
+    plain argmax sat at the region's edge (1.1 mm off: the metal shaft failed); blurred by 2 px it chose the
+    pixels nearest the true centre on both products."""
     qa = q.detach().cpu().numpy() if isinstance(q, torch.Tensor) else np.asarray(q)
+    if prior is not None and not prior.any():
+        raise ValueError("the action prior excludes every pixel (an empty heightmap)")
+    if smooth_px > 0:
+        m = gaussian_filter(qa.max(axis=0), smooth_px)
+        if prior is not None:
+            m = np.where(prior, m, -np.inf)
+        i, j = np.unravel_index(int(np.argmax(m)), m.shape)
+        return int(np.argmax(qa[:, i, j])), int(i), int(j)
     if prior is not None:
-        if not prior.any():
-            raise ValueError("the action prior excludes every pixel (an empty heightmap)")
         qa = np.where(prior[None], qa, -np.inf)
     k, i, j = np.unravel_index(int(np.argmax(qa)), qa.shape)
     return int(k), int(i), int(j)
+
+
+DECISION_SMOOTH_PX = 2.0
+"""The blur of :func:`best_action` the learned skills decide with [px]."""
 
 
 @dataclass
@@ -146,12 +203,20 @@ class Transition:
     heightmap: NDArray[np.float32]
     action: tuple[int, int, int]
     reward: float
+    head: int = 0
 
 
 class Learner:
     """ε-greedy deep Q-learning with a bounded replay buffer, seeded; one-step targets (the reward).
     ``positive_fraction`` of each replay batch (besides the newest transition) is drawn from the rewarded
-    transitions, for sparse rewards."""
+    transitions, for sparse rewards.
+
+    ``failure_penalty`` > 0 adds count-based exploration for training on a fixed scene per task (the
+    paper's place training: the target always centred): every unrewarded action leaves a Gaussian
+    (``penalty_sigma_px``, height ``failure_penalty``) on a per-task map in image coordinates, which is
+    subtracted from the Q-maps when exploring, so the greedy choice does not repeat a failure while the
+    network is still learning it (seen: one failed place chosen 10 times in a row). Greedy (test and
+    deployed) choices never see it."""
 
     def __init__(
         self,
@@ -164,6 +229,8 @@ class Learner:
         eps_steps: int = 300,
         use_prior: bool = True,
         positive_fraction: float = 0.0,
+        failure_penalty: float = 0.0,
+        penalty_sigma_px: float = 0.7,
     ) -> None:
         torch.manual_seed(seed)
         self.net = HeightmapQNet(cfg)
@@ -174,6 +241,8 @@ class Learner:
         self.eps_start, self.eps_end, self.eps_steps = eps_start, eps_end, eps_steps
         self.use_prior = use_prior
         self.positive_fraction = positive_fraction
+        self.failure_penalty, self.penalty_sigma_px = failure_penalty, penalty_sigma_px
+        self.failures: dict[int, NDArray[np.float32]] = {}
         self.steps = 0
 
     def epsilon(self) -> float:
@@ -185,9 +254,10 @@ class Learner:
         heightmap: NDArray[np.floating[Any]],
         greedy: bool = False,
         prior: NDArray[np.bool_] | None = None,
+        head: int = 0,
     ) -> tuple[int, int, int]:
-        """An action (rotation, row, column): random (within the prior, if used) with probability ε. The
-        prior is equation (3)'s unless one is given (e.g. a CAD-informed one)."""
+        """An action (rotation, row, column) for task ``head``: random (within the prior, if used) with
+        probability ε. The prior is equation (3)'s unless one is given (e.g. a CAD-informed one)."""
         if prior is None and self.use_prior:
             prior = action_prior(heightmap)
         elif not self.use_prior:
@@ -201,11 +271,21 @@ class Learner:
                 return int(self.rng.integers(r)), flat // w, flat % w
             return int(self.rng.integers(r)), int(self.rng.integers(h)), int(self.rng.integers(w))
         with torch.no_grad():
-            q = self.net(torch.from_numpy(np.ascontiguousarray(heightmap, dtype=np.float32)))
+            q = self.net(torch.from_numpy(np.ascontiguousarray(heightmap, dtype=np.float32)), head=head)
+        if not greedy and head in self.failures:
+            return best_action(q.numpy() - self.failures[head][None], prior)
         return best_action(q, prior)
 
-    def remember(self, heightmap: NDArray[np.floating[Any]], action: tuple[int, int, int], r: float) -> None:
-        self.buffer.append(Transition(np.asarray(heightmap, dtype=np.float32), action, float(r)))
+    def remember(
+        self, heightmap: NDArray[np.floating[Any]], action: tuple[int, int, int], r: float, head: int = 0
+    ) -> None:
+        self.buffer.append(Transition(np.asarray(heightmap, dtype=np.float32), action, float(r), head))
+        if self.failure_penalty > 0 and r <= 0:
+            fmap = self.failures.setdefault(head, np.zeros(np.shape(heightmap), np.float32))
+            _, row, col = action
+            yy, xx = np.ogrid[: fmap.shape[0], : fmap.shape[1]]
+            d2 = (yy - row) ** 2 + (xx - col) ** 2
+            fmap += self.failure_penalty * np.exp(-d2 / (2 * self.penalty_sigma_px**2)).astype(np.float32)
         if len(self.buffer) > self.capacity:
             self.buffer.pop(0)
 
@@ -224,9 +304,9 @@ class Learner:
         loss = torch.zeros(())
         for i in idx:
             t = self.buffer[i]
-            q = self.net(torch.from_numpy(t.heightmap))
             k, r, c = t.action
-            loss = loss + F.smooth_l1_loss(q[k, r, c], torch.tensor(t.reward))
+            q = self.net(torch.from_numpy(t.heightmap), rotations=[k], head=t.head)
+            loss = loss + F.smooth_l1_loss(q[0, r, c], torch.tensor(t.reward))
         loss = loss / len(idx)
         self.opt.zero_grad()
         loss.backward()
@@ -234,15 +314,29 @@ class Learner:
         self.steps += 1
         return float(loss.detach())
 
-    def save(self, path: Path) -> None:
-        torch.save({"cfg": asdict(self.net.cfg), "state": self.net.state_dict(), "steps": self.steps}, path)
+    def save(self, path: Path, meta: dict[str, Any] | None = None) -> None:
+        """Network, its configuration, the step count and ``meta`` (e.g. the prior it was trained with)."""
+        blob = {"cfg": asdict(self.net.cfg), "state": self.net.state_dict(), "steps": self.steps}
+        torch.save({**blob, "meta": meta or {}}, path)
+
+    @staticmethod
+    def load_meta(path: Path) -> dict[str, Any]:
+        """The ``meta`` a weight file was saved with ({} for older files)."""
+        return dict(torch.load(path, map_location="cpu", weights_only=False).get("meta", {}))
 
     @staticmethod
     def load_net(path: Path) -> HeightmapQNet:
         blob = torch.load(path, map_location="cpu", weights_only=False)
         cfg = blob["cfg"]
         net = HeightmapQNet(
-            QNetConfig(cfg["rotations"], tuple(cfg["channels"]), cfg["downsample"], cfg["lr"])
+            QNetConfig(
+                cfg["rotations"],
+                tuple(cfg["channels"]),
+                cfg["downsample"],
+                cfg["lr"],
+                cfg.get("init_q", 0.0),
+                cfg.get("heads", 1),
+            )
         )
         net.load_state_dict(blob["state"])
         return net

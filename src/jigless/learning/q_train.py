@@ -14,7 +14,7 @@ import csv
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,25 +35,47 @@ class QTrainRun:
     """kind: "grasp" or "place"; episodes: training episodes; eval_episodes: greedy tests at the end;
     buffer, batch: replay; eps_*: the linear ε schedule; use_prior: explore and act within the action
     prior (eq. 3–4); positive_fraction: share of each replay batch drawn from rewarded transitions;
-    updates_per_episode: optimiser steps per episode; checkpoint_every: episodes between checkpoints; seed;
-    env settings of each kind."""
+    updates_per_episode: optimiser steps per episode; failure_penalty: the count-based exploration of
+    :class:`Learner` (0: off; None: 0.5 for the place model, whose training scene is fixed, 0 for the
+    grasp model, whose parts lie at random offsets); checkpoint_every: episodes between checkpoints; seed;
+    env settings of each kind; net: the Q-network (optimistic: untried actions start at Q = 0.5, between
+    a failure's 0 and a success's 1, so that a found success is exploited while failures are left).
+
+    The defaults came from runs on stack4-plastic: with one update per episode (batch 4, ε 0.5 → 0.05, no
+    optimism) the place model earned 0 rewards in 400 episodes; with optimism the greedy choice sweeps the
+    prior, and 8 updates a step push a failed action down fast enough that it is not repeated dozens of
+    times (the shaft-into-bottom place, ±0.7 mm wide, was found in < 60 episodes)."""
 
     kind: str = "grasp"
     episodes: int = 500
     eval_episodes: int = 40
     buffer: int = 400
-    batch: int = 4
-    eps_start: float = 0.5
+    batch: int = 8
+    eps_start: float = 0.1
     eps_end: float = 0.05
-    eps_steps: int = 300
+    eps_steps: int = 2000
     use_prior: bool = True
-    positive_fraction: float = 0.0
-    updates_per_episode: int = 1
+    positive_fraction: float = 0.25
+    updates_per_episode: int = 8
+    failure_penalty: float | None = None
     checkpoint_every: int = 50
     seed: int = 0
     grasp_env: GraspEnvConfig = field(default_factory=GraspEnvConfig)
     place_env: PlaceEnvConfig = field(default_factory=PlaceEnvConfig)
-    net: QNetConfig = field(default_factory=QNetConfig)
+    net: QNetConfig = field(default_factory=lambda: QNetConfig(init_q=0.5))
+
+
+def prior_name(run: QTrainRun) -> str:
+    """The action prior a run explores and acts within: "cad" (:func:`cad_place_prior`), "eq3" or "none"."""
+    if not run.use_prior:
+        return "none"
+    return "cad" if run.kind == "place" and run.place_env.cad_prior else "eq3"
+
+
+def _failure_penalty(run: QTrainRun) -> float:
+    if run.failure_penalty is not None:
+        return run.failure_penalty
+    return 0.5 if run.kind == "place" else 0.0
 
 
 def _writer(out_dir: Path) -> Any:
@@ -80,6 +102,7 @@ def train_q(
         env = GraspEnv(product, plan, cfg or CellConfig(), run.grasp_env)
     elif run.kind == "place":
         env = PlaceEnv(product, plan, cfg or CellConfig(), run.place_env)
+        run = replace(run, net=replace(run.net, heads=len(plan.steps) - 1))  # one head per placing step
     else:
         raise ConfigError(f"unknown model kind {run.kind!r}; valid: grasp, place")
     learner = Learner(
@@ -92,6 +115,7 @@ def train_q(
         run.eps_steps,
         run.use_prior,
         run.positive_fraction,
+        _failure_penalty(run),
     )
     ckpt = out_dir / "checkpoint.pt"
     log = out_dir / "episodes.csv"
@@ -103,7 +127,7 @@ def train_q(
         learner.steps = int(blob["steps"])
         start = int(blob["episode"])
     else:
-        log.write_text("episode,case,reward,loss,epsilon,sim_s\n")
+        log.write_text("episode,case,rotation,row,col,reward,loss,epsilon,sim_s\n")
     writer = _writer(out_dir)
     t0 = time.perf_counter()
     for ep in range(start, run.episodes):
@@ -111,13 +135,14 @@ def train_q(
         learner.rng = np.random.default_rng([run.seed, ep, 1])
         ts = env.cell.time
         hm = env.reset(rng)
-        a = learner.act(hm.data, prior=env.prior(hm))
+        a = learner.act(hm.data, prior=env.prior(hm), head=env.head())
         r = env.step(a)
-        learner.remember(hm.data, a, r)
+        learner.remember(hm.data, a, r, env.head())
         loss = float(np.mean([learner.learn() for _ in range(run.updates_per_episode)]))
         with log.open("a") as f:
             f.write(
-                f"{ep},{env.case()},{r:.5f},{loss:.6f},{learner.epsilon():.4f},{env.cell.time - ts:.3f}\n"
+                f"{ep},{env.case()},{a[0]},{a[1]},{a[2]},{r:.5f},{loss:.6f},{learner.epsilon():.4f},"
+                f"{env.cell.time - ts:.3f}\n"
             )
         if writer is not None:
             writer.add_scalar(f"{run.kind}/reward", r, ep)
@@ -130,11 +155,11 @@ def train_q(
         if progress is not None:
             progress(ep + 1, r)
     train_s = time.perf_counter() - t0
-    learner.save(out_dir / f"{run.kind}.pt")
+    learner.save(out_dir / f"{run.kind}.pt", {"prior": prior_name(run), "kind": run.kind})
     rewards = []
     for k in range(run.eval_episodes):  # greedy, on episodes the training never drew
         hm = env.reset(np.random.default_rng([run.seed, 10**6 + k]))
-        rewards.append(env.step(learner.act(hm.data, greedy=True, prior=env.prior(hm))))
+        rewards.append(env.step(learner.act(hm.data, greedy=True, prior=env.prior(hm), head=env.head())))
     metrics = {
         "episodes": run.episodes,
         "train_s": train_s,
