@@ -58,3 +58,22 @@ def test_learned_skills_without_weights_are_one_clear_error(tmp_path):
     assert r.returncode == 1
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "grasp.pt" in lines[0] and "jigless train grasp" in lines[0]
+
+
+def test_the_cad_place_prior_is_the_mating_face_and_holds_the_target(plastic):
+    from jigless.learning.heightmap_dqn import action_prior
+
+    product, plan = plastic
+    env = PlaceEnv(product, plan, CellConfig(), PlaceEnvConfig(cad_prior=True, jitter_m=0.0))
+    rng = np.random.default_rng(2)
+    for k in range(1, len(plan.steps)):
+        hm = env.reset(rng, k=k)
+        cad = env.prior(hm)
+        assert cad is not None
+        row, col = hm.cell_of(*env.target_xy)
+        assert cad[row, col], plan.steps[k].part  # the seat's axis lies in it
+        eq3 = action_prior(hm.data)
+        assert cad.sum() < 0.1 * eq3.sum()  # the mating face, not the whole sub-assembly
+        rows, cols = np.nonzero(cad)
+        assert max(np.ptp(rows), np.ptp(cols)) * hm.pixel_m < 0.012  # ≤ the Ø10 mm shaft or bore
+    env.cell.close()

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import binary_fill_holes
+from scipy.ndimage import binary_opening
 
 from jigless.cad.plan import AssemblyPlan, AssemblyStep, JointType
 from jigless.cad.product import Part, Product
@@ -30,7 +31,7 @@ from jigless.sim.config import CellConfig
 from jigless.sim.heightmap import Heightmap, heightmap
 from jigless.sim.staging import hold_in_gripper, place_upright, stage_assembled
 from jigless.sim.world import build_world
-from jigless.skills.base import Memory
+from jigless.skills.base import Knowledge, Memory
 from jigless.skills.cad_guided import CadGrasp, place_insert_at, step_geometry
 from jigless.skills.localize import camera_over
 
@@ -40,11 +41,13 @@ class PlaceEnvConfig:
     """crop_m, pixels: the heightmap [m], [px] — the STN's reference view, so that the STN can align a
     displaced target to what the place model was trained on; rotations: R; eps_th: equation (2)'s
     tolerance [m]; random_target: displace the target by up to displacement_m [m] (the paper's failing
-    setting); pick: pick the moving part from its feeder with the CAD-guided grasp each episode (else it is
+    setting); jitter_m: else displace it by up to this [m] (0: exactly centred, as the paper trains; with
+    3 mm the shaft-into-bottom place was found in 8 % of 50 episodes against 60–90 % centred); pick: pick
+    the moving part from its feeder with the CAD-guided grasp each episode (else it is
     put straight into the jaws at its CAD grasp height, ≈ 2× faster; the paper trains "with a stably
-    grasped part"); cad_prior: act only where the heightmap shows the receiving part's top face at its CAD
-    height (± 1.5 mm) instead of equation (3)'s "anything above the table" — CAD knowledge narrowing the
-    action space, as the paper's title promises, but not its equation (3)."""
+    grasped part"); cad_prior: act only where the heightmap shows the mating feature at its CAD height
+    (:func:`cad_place_prior`) instead of equation (3)'s "anything above the table" — CAD knowledge
+    narrowing the action space, as the paper's title promises, but not its equation (3)."""
 
     crop_m: float = REFERENCE_CROP_M
     pixels: int = 224
@@ -52,6 +55,7 @@ class PlaceEnvConfig:
     eps_th: float = 0.001
     random_target: bool = False
     displacement_m: float = 0.05
+    jitter_m: float = 0.0
     pick: bool = False
     cad_prior: bool = False
 
@@ -79,8 +83,52 @@ def look_at_area(cell: Cell, area: tuple[float, float], crop_m: float, pixels: i
     return heightmap(cell.capture_depth(), area, crop_m, pixels)
 
 
+def place_head(step_index: int) -> int:
+    """The place model's output head for the plan's step ``step_index`` (the base, step 0, has none)."""
+    if step_index < 1:
+        raise ValueError("the base step has no place model head")
+    return step_index - 1
+
+
 CAD_PRIOR_BAND_M = 0.0015
 """Half width of the height band of the CAD-informed place prior [m]."""
+COAXIAL_TOL_M = 0.001
+"""Parts whose axes lie this close [m] in the CAD assembly share the moving part's axis."""
+
+
+def cad_place_prior(
+    heightmap_m: NDArray[np.floating[Any]],
+    knowledge: Knowledge,
+    step_index: int,
+    band_m: float = CAD_PRIOR_BAND_M,
+) -> NDArray[np.bool_] | None:
+    """A CAD-informed action prior for placing step ``step_index``: the pixels whose height lies within
+    ``band_m`` [m] of what the CAD says the camera sees on the moving part's seated axis — the top of the
+    material on that axis among the parts assembled before (the floor of a blind bore, the end of a shaft).
+    Equation (3) admits every pixel of the sub-assembly; this admits the mating feature's face only. None
+    where the CAD gives no such height (hollow or non-turned parts) or no pixel matches: fall back to (3)."""
+    plan = knowledge.plan
+    step = plan.steps[step_index]
+
+    def axis(i: int) -> NDArray[np.float64]:
+        st = plan.steps[i]
+        return np.asarray(st.offset_from_base[:2]) + np.asarray(knowledge.parts[st.part].axis_xy)
+
+    here = axis(step_index)
+    tops = []
+    for i in range(step_index):
+        top = knowledge.parts[plan.steps[i].part].axis_top_z
+        if top is not None and float(np.hypot(*(axis(i) - here))) < COAXIAL_TOL_M:
+            tops.append(top)
+    if not tops or step.joint.type == JointType.BASE:
+        return None
+    h = max(tops) - knowledge.parts[plan.base].bottom_z
+    mask = np.abs(np.asarray(heightmap_m) - h) < band_m
+    # a face, not the slope of an edge: a resampled (e.g. STN-aligned) map blends heights across a step,
+    # so a thin ring at the band's height runs round every taller part's rim
+    yy, xx = np.mgrid[-2:3, -2:3]
+    mask = binary_opening(mask, structure=yy**2 + xx**2 <= 4)
+    return np.asarray(mask, dtype=bool) if mask.any() else None
 
 
 class PlaceEnv:
@@ -102,8 +150,9 @@ class PlaceEnv:
         self.k = k if k is not None else int(rng.integers(1, n))
         area = self.cfg.assembly_area
         at = area
-        if self.env.random_target:
-            r = self.env.displacement_m * math.sqrt(rng.uniform())
+        spread = self.env.displacement_m if self.env.random_target else self.env.jitter_m
+        if spread > 0:
+            r = spread * math.sqrt(rng.uniform())
             a = rng.uniform(0, 2 * math.pi)
             at = (area[0] + r * math.cos(a), area[1] + r * math.sin(a))
         self.target_xy = at
@@ -137,14 +186,11 @@ class PlaceEnv:
 
     def prior(self, hm: Heightmap) -> NDArray[np.bool_] | None:
         """The CAD-informed action prior of this episode (None: equation (3)'s)."""
-        if not self.env.cad_prior:
-            return None
-        step = self.plan.steps[self.k]
-        recv = self.kn.parts[step.joint.receiving or self.plan.base]
-        base = self.kn.parts[self.plan.base]
-        top = recv.top_z - base.bottom_z
-        mask = np.abs(hm.data - top) < CAD_PRIOR_BAND_M
-        return np.asarray(binary_fill_holes(mask), dtype=bool) if mask.any() else None
+        return cad_place_prior(hm.data, self.kn, self.k) if self.env.cad_prior else None
+
+    def head(self) -> int:
+        """The Q-network head of this episode: one per placing step (step k ≥ 1 → head k − 1)."""
+        return place_head(self.k)
 
     def case(self) -> str:
         """What this episode is about (for the log): the moving part."""

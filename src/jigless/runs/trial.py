@@ -85,8 +85,11 @@ def knowledge_for(product: Product, plan: AssemblyPlan, world: World, cfg: CellC
         tm = turned_model(p)
         radius = tm.bands[-1].r_out0 if tm else 0.5 * float(min(p.size[0], p.size[1]))
         axis = tm.axis_xy if tm else (0.0, 0.0)
+        centre_z = 0.5 * (p.bbox_min[2] + p.bbox_max[2])  # the turned model's bands are about it
+        solid = [b.z1 for b in tm.bands if b.r_in <= 0.0 and b.r_in1 <= 0.0] if tm else []
+        axis_top = float(centre_z + max(solid)) if solid else None
         facts[p.name] = PartFacts(
-            p.name, p.bbox_min[2], p.bbox_max[2], float(radius), axis, p.mass, p.center_of_mass[2]
+            p.name, p.bbox_min[2], p.bbox_max[2], float(radius), axis, p.mass, p.center_of_mass[2], axis_top
         )
     feeders = dict(zip(world.names.parts, world.names.feeder_slots, strict=True))
     return Knowledge(plan, facts, feeders, cfg.assembly_area)

@@ -12,8 +12,9 @@ from jigless.sim.cell import Cell
 @dataclass(frozen=True)
 class PartFacts:
     """What the CAD says of a part, in the product frame [m]: bottom and top heights, radius of its outer
-    outline, the (x, y) of its top face's centre relative to its bounding-box centre, its mass [kg] and the
-    height of its centre of mass."""
+    outline, the (x, y) of its top face's centre relative to its bounding-box centre, its mass [kg], the
+    height of its centre of mass, and the top of the material on its axis (None: hollow along the axis or
+    not a turned part) — what a camera looking down the assembled axis sees of it."""
 
     name: str
     bottom_z: float
@@ -22,6 +23,7 @@ class PartFacts:
     axis_xy: tuple[float, float]
     mass: float = 0.0
     com_z: float = 0.0
+    axis_top_z: float | None = None
 
     @property
     def height(self) -> float:
@@ -51,6 +53,9 @@ class Memory:
 
     base_xy: tuple[float, float] | None = None
     """Where this trial's skills left the base (x, y) [m]; the search for it starts there."""
+    in_hand_offset_m: float = 0.0
+    """How far the held part's axis sits from the TCP along the fingers (tool y) [m], as the grasp saw it
+    (the jaws centre it along their closing axis, not along the fingers)."""
 
 
 @dataclass(frozen=True)
