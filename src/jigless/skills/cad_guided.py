@@ -3,12 +3,15 @@ place and insert at the localised target plus the CAD offset. They see only the 
 
 from __future__ import annotations
 
+import numpy as np
+
 from jigless.cad.plan import AssemblyStep, JointType
 from jigless.planning.tasks import LIFT_M, Action, primitives
 from jigless.pose import Pose
 from jigless.sim.cell import Cell, MotionResult, tool_down
 from jigless.skills.base import Knowledge, Memory, PartFacts, SkillResult
 from jigless.skills.localize import locate
+from jigless.skills.search import spiral
 
 FEEDER_SEARCH_M = 0.045
 """Search radius around a feeder slot [m] (half the slot pitch)."""
@@ -104,11 +107,21 @@ def grasp_at(cell: Cell, facts: PartFacts, tcp_z: float, xy: tuple[float, float]
 
 
 def place_insert_at(
-    cell: Cell, step: AssemblyStep, kn: Knowledge, target: tuple[float, float], down: Quat
+    cell: Cell,
+    step: AssemblyStep,
+    kn: Knowledge,
+    target: tuple[float, float],
+    down: Quat,
+    search_radius_m: float = 0.0,
 ) -> tuple[bool, MotionResult]:
     """The place-and-insert motion of ``step`` at TCP ``target`` (x, y) [m]: above, down to the CAD place
     height, then straight down for the base, compliant (with the CAD push) for the others; release, lift
-    clear of the product. Returns (seated within INSERT_TOL_M, the insertion's motion result)."""
+    clear of the product. Returns (seated within INSERT_TOL_M, the insertion's motion result).
+
+    With ``search_radius_m`` > 0 the part first touches down lightly; one that stalls on the face (not yet
+    engaged in its mate) is slid along a spiral (seed 003's Archimedean spiral, :data:`SEARCH_PITCH_M`
+    between turns, up to ``search_radius_m`` [m]) pressing lightly under force control along z until it
+    drops, and is then pushed home with the CAD force: a place up to that far off still seats."""
     prims = {p.action: p for p in primitives(step, *step_geometry(step, kn))}
     lift_z = max(f.top_z for f in kn.parts.values()) - kn.parts[kn.plan.base].bottom_z
     place_z = prims[Action.PLACE].tcp_height
@@ -116,14 +129,55 @@ def place_insert_at(
     cell.move_to(Pose.from_arrays((target[0], target[1], place_z + LIFT_M * 0.5), down))
     cell.move_linear(Pose.from_arrays((target[0], target[1], place_z), down), speed_mps=0.15)
     seat = Pose.from_arrays((target[0], target[1], seat_z), down)
+    push = (0.0, 0.0, -prims[Action.INSERT].force_n)
+    lift_xy = target
     if step.joint.type == JointType.BASE:
         res = cell.move_linear(seat.translated((0, 0, 0.001)), speed_mps=0.05)
-    else:
-        res = cell.move_compliant(
-            seat, force=(0.0, 0.0, -prims[Action.INSERT].force_n), speed_mps=0.03, timeout_s=2.0
+    elif search_radius_m > 0:
+        # touch down lightly first: a part off its mate stalls on the face, where a search still finds it
+        # (the full push would shove it into the edge, jam it and push the sub-assembly away)
+        light = ((1500.0, 1500.0, 0.0), 60.0)  # force control along z: the push alone presses
+        cell.move_compliant(
+            seat, force=(0.0, 0.0, -SEARCH_PUSH_N), speed_mps=0.03, timeout_s=0.8, stiffness=light
         )
+        if cell.tool_pose().position[2] > seat_z + step.joint.depth - SEARCH_ENGAGED_M:
+            _spiral_search(cell, target, down, search_radius_m)
+            here = cell.tool_pose().position
+            lift_xy = (float(here[0]), float(here[1]))  # straight up from where the search left the part
+        here = cell.tool_pose().position
+        home = Pose.from_arrays((here[0], here[1], seat_z), down)
+        res = cell.move_compliant(home, force=push, speed_mps=0.03, timeout_s=2.0)
+    else:
+        res = cell.move_compliant(seat, force=push, speed_mps=0.03, timeout_s=2.0)
     reached = abs(cell.tool_pose().position[2] - seat_z) < INSERT_TOL_M
     cell.release()
     cell.set_payload(0.0)
-    cell.move_linear(Pose.from_arrays((target[0], target[1], lift_z + LIFT_M), down), speed_mps=0.25)
+    cell.move_linear(Pose.from_arrays((lift_xy[0], lift_xy[1], lift_z + LIFT_M), down), speed_mps=0.25)
     return reached, res
+
+
+SEARCH_PITCH_M = 0.001
+"""Distance between the turns of the place search's spiral [m] (a mate captures within ≈ ±0.7 mm)."""
+SEARCH_PUSH_N = 5.0
+"""Downward force while searching [N]."""
+SEARCH_DROP_M = 0.0005
+"""The part has found its mate when the TCP drops this far below where the push stalled [m]."""
+SEARCH_ENGAGED_M = 0.0005
+"""A part that stalls less than this into its mate's engagement length sits on the face [m]."""
+
+
+def _spiral_search(cell: Cell, target: tuple[float, float], down: Quat, radius_m: float) -> bool:
+    """Slide the stalled part along a spiral about ``target`` pressing down; True once it drops."""
+    z = cell.tool_pose().position[2]
+    path = np.asarray(target) + spiral(SEARCH_PITCH_M, radius_m, 0.0003)
+    pts = np.column_stack([path, np.full(len(path), z)])
+    r = cell.move_compliant(
+        Pose.from_arrays(pts[-1], down),
+        path=pts,
+        force=(0.0, 0.0, -SEARCH_PUSH_N),
+        speed_mps=0.01,
+        stiffness=((1500.0, 1500.0, 0.0), 60.0),  # force control along z
+        timeout_s=0.1,
+        guard=lambda _w, x: bool(x[2] < z - SEARCH_DROP_M),
+    )
+    return r.stopped

@@ -9,20 +9,29 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
+from numpy.typing import NDArray
+from scipy.ndimage import label
 
 from jigless.cad.plan import AssemblyStep, JointType
 from jigless.errors import ConfigError
 from jigless.learning.grasp_env import LOOK_STANDOFF_M, GraspEnvConfig, jaw_yaw
-from jigless.learning.heightmap_dqn import HeightmapQNet, Learner, action_prior, best_action
-from jigless.learning.place_env import PlaceEnvConfig, look_at_area
+from jigless.learning.heightmap_dqn import (
+    DECISION_SMOOTH_PX,
+    HeightmapQNet,
+    Learner,
+    action_prior,
+    best_action,
+)
+from jigless.learning.place_env import PlaceEnvConfig, cad_place_prior, look_at_area, place_head
 from jigless.learning.stn import SpatialTransformer, compensate, warp
 from jigless.learning.stn import load as load_stn
 from jigless.planning.tasks import Action, primitives
 from jigless.sim.cell import Cell, tool_down
-from jigless.sim.heightmap import heightmap
+from jigless.sim.heightmap import Heightmap, heightmap
 from jigless.skills.base import Knowledge, Memory, SkillResult
 from jigless.skills.cad_guided import (
     GRASP_WIDTH_TOL_M,
@@ -32,6 +41,9 @@ from jigless.skills.cad_guided import (
     step_geometry,
 )
 from jigless.skills.localize import camera_over
+
+PLACE_SEARCH_M = 0.002
+"""Radius of the learned place's insertion search [m]."""
 
 PACKAGE_WEIGHTS = Path(__file__).resolve().parent.parent / "weights"
 """Shipped weights for the bundled sample product."""
@@ -74,60 +86,144 @@ class LearnedGrasp:
         if not prior.any():
             return SkillResult(False, cell.time - t0, {"reason": "nothing at the feeder"})
         with torch.no_grad():
-            k, row, col = best_action(self.net(torch.from_numpy(hm.data)), prior)
+            k, row, col = best_action(self.net(torch.from_numpy(hm.data)), prior, DECISION_SMOOTH_PX)
         x, y = hm.cell_center(row, col)
-        down = tool_down(jaw_yaw(k, self.env.rotations))
-        width = grasp_at(cell, facts, prims[Action.GRASP].tcp_height, (x, y), down)
+        yaw = jaw_yaw(k, self.env.rotations)
+        width = grasp_at(cell, facts, prims[Action.GRASP].tcp_height, (x, y), tool_down(yaw))
         ok = abs(width - 2 * facts.outer_radius) < GRASP_WIDTH_TOL_M
-        return SkillResult(ok, cell.time - t0, {"action": (k, row, col), "jaw_width_m": width})
+        memory.in_hand_offset_m = in_hand_offset(hm, prior, (row, col), yaw)
+        info = {"action": (k, row, col), "jaw_width_m": width, "in_hand_offset_m": memory.in_hand_offset_m}
+        return SkillResult(ok, cell.time - t0, info)
+
+
+def finger_axis(yaw: float) -> tuple[float, float]:
+    """World (x, y) of the tool's y axis — along the fingers — for a tool-down pose turned by ``yaw``."""
+    return (float(np.sin(yaw)), float(-np.cos(yaw)))
+
+
+def in_hand_offset(hm: Heightmap, prior: NDArray[np.bool_], pixel: tuple[int, int], yaw: float) -> float:
+    """Where the grasped part's axis will sit along the fingers [m], from the grasp's own heightmap: the
+    centre of the part's footprint (the prior's region under the grasp pixel) less the grasp point, along
+    the finger axis (the closing jaws centre the part across them)."""
+    labels, _n = label(prior)
+    region = labels == labels[pixel]
+    if not region[pixel]:
+        return 0.0
+    rows, cols = np.nonzero(region)
+    cx, cy = hm.cell_center(float(rows.mean()), float(cols.mean()))
+    gx, gy = hm.cell_center(*pixel)
+    ux, uy = finger_axis(yaw)
+    return float((cx - gx) * ux + (cy - gy) * uy)
 
 
 class LearnedPlace:
-    """Place and insert with the place Q-network. With the STN, the area's heightmap is aligned to the
-    centred reference, the place model chooses on the aligned map (its training condition), and equation
-    (7) moves that pose by the STN's (Δx, Δy, Δφ); without it the model chooses on the raw heightmap. The
-    base goes to the assembly area as in the baseline (there is nothing to place it on)."""
+    """Place and insert with the place Q-network; the base goes to the assembly area as in the baseline
+    (there is nothing to place it on).
+
+    With the STN and ``looks`` = 2 (the default): the camera looks at the assembly area, the STN reads the
+    target's displacement, and equation (7) moves the view — the second look is taken over where the STN
+    puts the target, so that it is centred like the references the place model was trained on — and the
+    model chooses on that view, the placing pose moving with it. (Adding the STN's residual from the second
+    view as well counted the error twice: the fully convolutional model already follows the part within the
+    view; on 5 seeded trials the part's axis ended 0.5–4.6 mm off with it, 0.2–0.6 mm without.) With
+    ``looks`` = 1, the paper's literal form: the one view is aligned by the STN (warped), the model chooses
+    on it and equation (7) moves the pose. Without the STN the model chooses on the one raw view. The pose
+    is corrected for where the grasp left the part along the fingers (``Memory.in_hand_offset_m``).
+    ``search_radius_m``: a part that stalls on the face is slid along a spiral of this radius
+    (:func:`place_insert_at`) before the push (0: the paper's straight top-down insertion)."""
 
     name = "learned_place"
 
     def __init__(
-        self, net: HeightmapQNet, stn: SpatialTransformer | None, env: PlaceEnvConfig | None = None
+        self,
+        net: HeightmapQNet,
+        stn: SpatialTransformer | None,
+        env: PlaceEnvConfig | None = None,
+        prior: str = "eq3",
+        looks: int = 2,
+        search_radius_m: float = PLACE_SEARCH_M,
     ) -> None:
+        if looks < 1:
+            raise ConfigError(f"looks must be at least 1, got {looks}")
         self.net = net.eval()
+        self.prior = prior
         self.stn = stn.eval() if stn is not None else None
         self.env = env or PlaceEnvConfig()
+        self.looks = looks if stn is not None else 1
+        self.search_radius_m = search_radius_m
         self._base = CadPlaceInsert()
 
     def run(self, cell: Cell, step: AssemblyStep, knowledge: Knowledge, memory: Memory) -> SkillResult:
         if step.joint.type == JointType.BASE:
             return self._base.run(cell, step, knowledge, memory)
         t0 = cell.time
-        area = knowledge.assembly_area
-        hm = look_at_area(cell, area, self.env.crop_m, self.env.pixels)
-        x_img = torch.from_numpy(hm.data)
         info: dict[str, object] = {}
+        head = place_head(knowledge.plan.steps.index(step))
+        if head >= self.net.cfg.heads:
+            raise ConfigError(
+                f"the place model has {self.net.cfg.heads} heads, step {step.part!r} needs head {head}: "
+                "train it on a plan with as many steps (`jigless train place`)"
+            )
+        centre = knowledge.assembly_area
         with torch.no_grad():
-            if self.stn is not None:
-                theta = self.stn.theta(x_img[None, None])
-                aligned = warp(x_img[None, None], theta)[0, 0]
-                k, row, col = best_action(self.net(aligned), action_prior(aligned.numpy()))
+            for look in range(self.looks - 1 if self.stn is not None else 0):
+                # equation (7) on the view: look again over where the STN puts the target
+                assert self.stn is not None
+                hm = look_at_area(cell, centre, self.env.crop_m, self.env.pixels)
+                th = self.stn.theta(torch.from_numpy(hm.data)[None, None]).numpy().astype(np.float64)
+                info[f"stn_theta_{look}"] = th.round(5).tolist()
+                cx, cy, _ = compensate((centre[0], centre[1], 0.0), th, hm.pixel_m, self.env.pixels)
+                centre = (cx, cy)
+            hm = look_at_area(cell, centre, self.env.crop_m, self.env.pixels)
+            if self.stn is not None and self.looks == 1:  # the paper's one look: align, choose, move
+                x_img = torch.from_numpy(hm.data)[None, None]
+                theta = self.stn.theta(x_img)
+                aligned = warp(x_img, theta)[0, 0].numpy()
+                k, row, col = self._choose(aligned, knowledge, step, head)
                 x0, y0 = hm.cell_center(row, col)
-                phi0 = 2 * np.pi * k / self.env.rotations
-                x, y, phi = compensate((x0, y0, phi0), theta.numpy(), hm.pixel_m, self.env.pixels)
-                info["stn_theta"] = theta.numpy().round(5).tolist()
-            else:
-                k, row, col = best_action(self.net(x_img), action_prior(hm.data))
+                x, y, phi = compensate(
+                    (x0, y0, 2 * np.pi * k / self.env.rotations),
+                    theta.numpy().astype(np.float64),
+                    hm.pixel_m,
+                    self.env.pixels,
+                )
+            else:  # the last view is centred like the references (or there is no STN): choose on it
+                k, row, col = self._choose(hm.data, knowledge, step, head)
                 x, y = hm.cell_center(row, col)
                 phi = 2 * np.pi * k / self.env.rotations
+        yaw = (phi + np.pi / 2) % np.pi - np.pi / 2  # the jaws are symmetric under a half turn
+        ux, uy = finger_axis(yaw)  # the TCP goes where the held part's axis should, less its offset
+        x, y = x - memory.in_hand_offset_m * ux, y - memory.in_hand_offset_m * uy
         info["place_xy"] = (round(x, 6), round(y, 6))
-        down = tool_down((phi + np.pi / 2) % np.pi - np.pi / 2)  # the jaws are symmetric under a half turn
-        reached, _res = place_insert_at(cell, step, knowledge, (x, y), down)
+        info["place_yaw_rad"] = round(float(yaw), 5)
+        down = tool_down(yaw)
+        reached, _res = place_insert_at(cell, step, knowledge, (x, y), down, self.search_radius_m)
         return SkillResult(reached, cell.time - t0, info)
+
+    def _choose(
+        self, hm: NDArray[np.float32], knowledge: Knowledge, step: AssemblyStep, head: int
+    ) -> tuple[int, int, int]:
+        q = self.net(torch.from_numpy(hm), head=head)
+        return best_action(q, self._prior(hm, knowledge, step), DECISION_SMOOTH_PX)
+
+    def _prior(
+        self, hm: NDArray[np.floating[Any]], knowledge: Knowledge, step: AssemblyStep
+    ) -> NDArray[np.bool_] | None:
+        """The action prior the place model was trained with (its weight file says which)."""
+        if self.prior == "none":
+            return None
+        if self.prior == "cad":
+            mask = cad_place_prior(hm, knowledge, knowledge.plan.steps.index(step))
+            if mask is not None:
+                return mask
+        return action_prior(hm)
 
 
 def learned_skills(use_stn: bool = True) -> tuple[LearnedGrasp, LearnedPlace]:
     """The learned skill pair from the weight files (see :func:`weights_file`)."""
     grasp = Learner.load_net(weights_file("grasp.pt"))
-    place = Learner.load_net(weights_file("place.pt"))
+    place_file = weights_file("place.pt")
+    place = Learner.load_net(place_file)
+    prior = str(Learner.load_meta(place_file).get("prior", "eq3"))
     stn = load_stn(weights_file("stn.pt")) if use_stn else None
-    return LearnedGrasp(grasp), LearnedPlace(place, stn)
+    return LearnedGrasp(grasp), LearnedPlace(place, stn, prior=prior)
