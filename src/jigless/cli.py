@@ -17,6 +17,9 @@ from rich.table import Table
 
 from jigless.errors import JiglessError
 
+# MuJoCo picks its OpenGL backend when it is first imported: headless EGL unless the user chose another
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 app = typer.Typer(
     add_completion=False, no_args_is_help=True, help="Learning-based robotic assembly from STEP files."
 )
@@ -153,7 +156,6 @@ def assemble(
     from jigless.sim.render import render_assembled
     from jigless.skills.registry import skill_set
 
-    os.environ.setdefault("MUJOCO_GL", "egl")
     path = _product_path(file)
     from jigless.cad import read_step
     from jigless.cad.analyze import analyze as _analyze
@@ -270,7 +272,6 @@ def train_stn_cmd(
     from jigless.learning.stn_train import STNRun
     from jigless.learning.stn_train import train as _train
 
-    os.environ.setdefault("MUJOCO_GL", "egl")
     product = read_step(_product_path(file))
     plan = _analyze(product)
     base = STNRun()
@@ -309,7 +310,6 @@ def _train_q(
     from jigless.cad import read_step
     from jigless.learning.q_train import QTrainRun, train_q
 
-    os.environ.setdefault("MUJOCO_GL", "egl")
     product = read_step(_product_path(file))
     plan = _analyze(product)
     random_target = bool(kw.pop("random_target", False))
@@ -383,7 +383,6 @@ def bench_sim_speed(
     """Realtime factor of the cell on one core, and the Cell-control-step over raw-mj_step ratio."""
     from jigless.bench.sim_speed import sim_speed
 
-    os.environ.setdefault("MUJOCO_GL", "egl")
     _print_measures(sim_speed(_product_path(file), repeats=repeats), "sim-speed", as_json, 3)
 
 
@@ -424,7 +423,6 @@ def bench_insertion(
     from jigless.samples.peghole import PEGHOLE_VARIANTS
     from jigless.skills.insertion import STRATEGIES
 
-    os.environ.setdefault("MUJOCO_GL", "egl")
     n = 3 if quick else trials
     total = n * len(PEGHOLE_VARIANTS) * len(STRATEGIES)
     t0 = time.perf_counter()
@@ -452,7 +450,6 @@ def bench_seed001(
     from jigless.bench.seed001 import PAPER, seed001_bench
     from jigless.learning.grasp_q import GraspQRun
 
-    os.environ.setdefault("MUJOCO_GL", "egl")
     if quick:
         trials, assemblies, episodes = 6, 8, 8
     q_run = GraspQRun(episodes=episodes, time_threshold_s=time_threshold)
@@ -486,6 +483,79 @@ def bench_seed001(
     )
     out.print(t)
     out.print(f"{time.perf_counter() - t0:.0f} s; results in {out_dir}")
+
+
+@bench_app.command("seed000")
+def bench_seed000(
+    out_dir: Annotated[Path, typer.Option("--out", help="Run directory.")] = Path("runs/bench-seed000"),
+    trials: Annotated[int, typer.Option(min=1, help="Assembly trials per product and skill set.")] = 50,
+    seed: int = 0,
+    workers: Annotated[int, typer.Option(min=1)] = 2,
+    figure8_episodes: Annotated[
+        int, typer.Option(min=0, help="Episodes of each Figure 8 place-training run (0: skip).")
+    ] = 250,
+    quick: Annotated[bool, typer.Option(help="A reduced run of the same protocol, for tests.")] = False,
+) -> None:
+    """Seed 000 §IV: Table I (STN), Table II (learned skills on both products), ablations, Figure 8."""
+    from jigless.bench.seed000 import FIGURE8_SETTINGS, PAPER, PRODUCTS, SKILL_SETS, seed000_bench
+
+    stn_test = 5000
+    if quick:
+        trials, figure8_episodes, stn_test = 2, 4, 200
+    t0 = time.perf_counter()
+    with _bar("seed000") as bar:
+        n_fig8 = len(FIGURE8_SETTINGS) if figure8_episodes else 0
+        task = bar.add_task("trials", total=1 + trials * len(PRODUCTS) * len(SKILL_SETS) + n_fig8)
+        summary = seed000_bench(
+            out_dir, trials, seed, workers, stn_test, figure8_episodes, progress=lambda _w: bar.advance(task)
+        )
+    t1 = Table(title=f"Table I: STN on {summary['stn_test_size']} test images (paper in brackets)")
+    for c in ("", "scaling", "Δx [px]", "Δy [px]"):
+        t1.add_column(c, justify="right")
+    t1.add_row(
+        "RMSE",
+        f"{summary['stn_rmse_scale']:.4f} ({PAPER['stn_rmse_scale']})",
+        f"{summary['stn_rmse_dx_px']:.3f} ({PAPER['stn_rmse_dx_px']})",
+        f"{summary['stn_rmse_dy_px']:.3f} ({PAPER['stn_rmse_dy_px']})",
+    )
+    out.print(t1)
+    t2 = Table(title=f"Table II: success [%] over {trials} trials per product (learned | no STN | baseline)")
+    t2.add_column("")
+    t2.add_column("")
+    for p in PRODUCTS:
+        t2.add_column(p, justify="right")
+    tab = summary["table2"]
+
+    def cells(section: str, key: str | None) -> list[str]:
+        row = []
+        for p in PRODUCTS:
+            vals = [tab[s][p][section] if key is None else tab[s][p][section][key] for s in SKILL_SETS]
+            row.append(" | ".join("-" if v is None else f"{100 * v:.0f}" for v in vals))
+        return row
+
+    first = tab["learned"][PRODUCTS[0]]
+    for i, k in enumerate(first["grasp_rate"]):
+        t2.add_row("Grasping" if i == 0 else "", k, *cells("grasp_rate", k))
+    for i, k in enumerate(first["place_insert_rate"]):
+        t2.add_row("Placing & inserting" if i == 0 else "", k, *cells("place_insert_rate", k))
+    t2.add_row("Completion", "all trials", *cells("completion_rate", None))
+    t2.add_row("", "target displaced", *cells("completion_rate_displaced", None))
+    out.print(t2)
+    for name, f in summary["figure8"].items():
+        out.print(
+            f"Figure 8 run {name}: {f['episodes']} episodes in {f['train_s']:.0f} s; success "
+            f"{_pct(f['success_first_half'])} (first half) → {_pct(f['success_last_half'])} (second half)"
+        )
+    for kind, m in summary["shipped_training"].items():
+        out.print(
+            f"shipped {kind} model: {m['episodes']} episodes, trained in {m['train_s']:.0f} s; "
+            f"greedy test success {_pct(m['eval_success_rate'])}"
+        )
+    out.print(f"{time.perf_counter() - t0:.0f} s; results in {out_dir}")
+
+
+def _pct(v: float | None) -> str:
+    return "-" if v is None else f"{100 * v:.0f} %"
 
 
 def _bar(label: str) -> Progress:

@@ -1,0 +1,268 @@
+"""`jigless bench seed000`: the protocol of seed 000 §IV.C–D with the shipped (or given) weights.
+
+1. Table I: the STN's RMSE of scaling, Δx and Δy [px] on the 5 000 seeded test images of the reference
+   heightmaps (the test set `jigless train stn` draws).
+2. Table II: 50 seeded assembly trials per product (stack4-plastic, stack4-metal), the target — the base,
+   once placed — displaced by up to 5 cm in 80 % of the trials, with the learned skills (grasp, place, STN
+   compensation), models trained on the plastic product only. Grasp success per part, place & insert success
+   per joint, completion.
+3. Ablations on the same seeded trials: the learned skills without the STN, and the CAD-guided baseline.
+4. Figure 8: three real place-training runs — with the action prior, without it, and with the target
+   displaced at random ("random setting") — and their success-rate curves; plus the learning curves of the
+   shipped grasp and place models.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from jigless.runs.campaign import append_jsonl, run_campaign, summarize, write_json
+from jigless.runs.trial import TrialConfig, TrialResult, load
+from jigless.samples import sample_path
+
+PAPER = {
+    "completion_rate_plastic": 0.96,
+    "completion_rate_metal": 0.94,
+    "stn_rmse_scale": 0.0149,
+    "stn_rmse_dx_px": 0.672,
+    "stn_rmse_dy_px": 0.606,
+}
+PRODUCTS = ("stack4-plastic", "stack4-metal")
+SKILL_SETS = ("learned", "learned-no-stn", "baseline")
+FIGURE8_SETTINGS = ("prior", "no-prior", "random-target", "cad-prior", "cad-prior-random-target")
+"""The paper's three settings (equation (3)'s prior, none, the target displaced at random), and the same
+with the CAD-informed prior the shipped model is trained with."""
+
+
+def stn_table(test_size: int = 5000, seed: int = 0) -> dict[str, float]:
+    """Table I: RMSE of the shipped STN on the seeded test set of stack4-plastic's reference views (the
+    set `jigless train stn --seed SEED` tests on)."""
+    from jigless.learning.stn import TransformGrid, make_dataset, rmse
+    from jigless.learning.stn import load as load_stn
+    from jigless.learning.stn_data import reference_heightmaps
+    from jigless.skills.learned import weights_file
+
+    product, plan = load(str(sample_path(PRODUCTS[0])))
+    model = load_stn(weights_file("stn.pt")).eval()
+    refs, pixel_m = reference_heightmaps(product, plan, pixels=model.cfg.image_px)
+    test = make_dataset(refs, test_size, np.random.default_rng(seed + 1), pixel_m, TransformGrid())
+    with torch.no_grad():
+        r = rmse(model, test, model.cfg.image_px)
+    return {"scale": float(r["scale"]), "dx_px": float(r["dx_px"]), "dy_px": float(r["dy_px"])}
+
+
+def _figure8_run(args: tuple[str, int, int, str]) -> dict[str, Any]:
+    """One place-training run of the Figure 8 comparison (a module-level function for the process pool)."""
+    from jigless.learning.q_train import QTrainRun, train_q
+
+    setting, episodes, seed, out = args
+    torch.set_num_threads(1)
+    product, plan = load(str(sample_path(PRODUCTS[0])))
+    run = QTrainRun(kind="place", episodes=episodes, seed=seed, eval_episodes=0)
+    env = replace(run.place_env, random_target="random-target" in setting, cad_prior="cad-prior" in setting)
+    run = replace(run, use_prior=setting != "no-prior", place_env=env)
+    return train_q(product, plan, run, Path(out), resume=False)
+
+
+def figure8(
+    out: Path, episodes: int, seed: int = 0, workers: int = 2, tick: Callable[[], None] | None = None
+) -> dict[str, Any]:
+    """Three place-training runs into ``out/<setting>/``; the success-rate curves in ``out/figure8.png``."""
+    from jigless.runs.campaign import map_trials
+
+    jobs = [(s, episodes, seed, str(out / s)) for s in FIGURE8_SETTINGS]
+    res = {}
+    for s, m in zip(FIGURE8_SETTINGS, map_trials(_figure8_run, jobs, workers), strict=True):
+        res[s] = {
+            "train_s": m["train_s"],
+            "episodes": m["episodes"],
+            **_curve_stats(out / s / "episodes.csv"),
+        }
+        if tick:
+            tick()
+    plot_success_curves({s: out / s / "episodes.csv" for s in FIGURE8_SETTINGS}, out / "figure8.png")
+    return res
+
+
+def _rewards(log: Path) -> np.ndarray:
+    with log.open() as f:
+        return np.array([float(r["reward"]) for r in csv.DictReader(f)])
+
+
+def _curve_stats(log: Path) -> dict[str, Any]:
+    """Success rate over the first and the last half of a training log, and the episode at which the
+    moving success rate (window 50) first reached 0.5 (None: never)."""
+    r = _rewards(log) > 0
+    n = len(r)
+    k = min(50, max(1, n))
+    mov = np.convolve(r, np.ones(k) / k, mode="valid") if n else np.zeros(0)
+    hit = np.flatnonzero(mov >= 0.5)
+    return {
+        "success_first_half": float(r[: n // 2].mean()) if n >= 2 else None,
+        "success_last_half": float(r[n // 2 :].mean()) if n else None,
+        "episodes_to_half_success": int(hit[0] + k) if len(hit) else None,
+    }
+
+
+def plot_success_curves(logs: dict[str, Path], path: Path, window: int = 50) -> None:
+    """Success rate (moving mean of ``window`` episodes) over training, one line per log."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for name, log in logs.items():
+        if not log.exists():
+            continue
+        r = (_rewards(log) > 0).astype(float)
+        if len(r) == 0:
+            continue
+        k = max(1, min(window, len(r)))
+        ax.plot(np.arange(k, len(r) + 1), np.convolve(r, np.ones(k) / k, mode="valid"), label=name)
+    ax.set_xlabel("training episode")
+    ax.set_ylabel(f"success rate (moving mean of {window})")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _campaign(
+    product: str, skills: str, trials: int, seed: int, workers: int, record: Path, tick: Callable[[], None]
+) -> list[TrialResult]:
+    cfg = TrialConfig(product_path=str(sample_path(product)), skills=skills)
+    results = []
+    for r in run_campaign(cfg, trials, seed, workers):
+        results.append(r)
+        append_jsonl(record, {"product": product, "skills": skills, **r.to_dict()})
+        tick()
+    return results
+
+
+def _table2(results: list[TrialResult], product: str) -> dict[str, Any]:
+    _product, plan = load(str(sample_path(product)))
+    joints = [(s.part, s.joint.receiving) for s in plan.steps]
+    s = summarize(results, [st.part for st in plan.steps], joints)
+    moved = [r for r in results if r.displacement_m != (0.0, 0.0)]
+    s["completion_rate_displaced"] = sum(r.completed for r in moved) / len(moved) if moved else None
+    s["displaced_trials"] = len(moved)
+    return s
+
+
+def shipped_training(weights: Path) -> dict[str, Any]:
+    """Training time and greedy test figures of the shipped grasp and place models (their metrics files)."""
+    res: dict[str, Any] = {}
+    for kind in ("grasp", "place"):
+        m = weights / f"{kind}.metrics.json"
+        if m.exists():
+            blob = json.loads(m.read_text())
+            res[kind] = {
+                k: blob.get(k) for k in ("episodes", "train_s", "eval_success_rate", "eval_mean_reward")
+            }
+    return res
+
+
+def seed000_bench(
+    out: Path,
+    trials: int = 50,
+    seed: int = 0,
+    workers: int = 2,
+    stn_test_size: int = 5000,
+    figure8_episodes: int = 250,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Run the protocol into ``out``; returns (and writes as ``summary.json``) its figures."""
+    from jigless.skills.learned import weights_file
+
+    out.mkdir(parents=True, exist_ok=True)
+    weights = weights_file("stn.pt").parent
+    for name in ("grasp.pt", "place.pt"):
+        weights_file(name)  # a missing weight file is one clear error before any work
+
+    def tick(what: str) -> Callable[[], None]:
+        return lambda: progress(what) if progress else None
+
+    t0 = time.perf_counter()
+    table1 = stn_table(stn_test_size)
+    tick("stn")()
+    record = out / "trials.jsonl"
+    record.write_text("")
+    per: dict[str, dict[str, list[TrialResult]]] = {}
+    for skills in SKILL_SETS:
+        per[skills] = {p: _campaign(p, skills, trials, seed, workers, record, tick(skills)) for p in PRODUCTS}
+    table2 = {s: {p: _table2(per[s][p], p) for p in PRODUCTS} for s in SKILL_SETS}
+
+    def pooled(skills: str) -> float:
+        rs = [r for p in PRODUCTS for r in per[skills][p]]
+        return sum(r.completed for r in rs) / len(rs)
+
+    fig8 = (
+        figure8(out / "figure8", figure8_episodes, seed, workers, tick("figure8")) if figure8_episodes else {}
+    )
+    plot_success_curves(
+        {k: weights / f"{k}.episodes.csv" for k in ("grasp", "place")}, out / "shipped_learning_curves.png"
+    )
+    plot_completion(table2, out / "completion.png")
+    summary = {
+        "trials_per_product": trials,
+        "seed": seed,
+        "completion_rate_plastic": table2["learned"][PRODUCTS[0]]["completion_rate"],
+        "completion_rate_metal": table2["learned"][PRODUCTS[1]]["completion_rate"],
+        "completion_rate_no_stn": pooled("learned-no-stn"),
+        "completion_rate_baseline": pooled("baseline"),
+        "completion_rate_learned": pooled("learned"),
+        "stn_rmse_scale": table1["scale"],
+        "stn_rmse_dx_px": table1["dx_px"],
+        "stn_rmse_dy_px": table1["dy_px"],
+        "stn_test_size": stn_test_size,
+        "table2": table2,
+        "figure8": fig8,
+        "shipped_training": shipped_training(weights),
+        "weights": str(weights),
+        "wall_s": time.perf_counter() - t0,
+        "workers": workers,
+        "paper": PAPER,
+        "cpu_count": os.cpu_count(),
+    }
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def plot_completion(table2: dict[str, dict[str, dict[str, Any]]], path: Path) -> None:
+    """Completion (all trials and displaced trials) per skill set and product: the ablation at a glance."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    labels, allr, moved = [], [], []
+    for s, by in table2.items():
+        for p, t in by.items():
+            labels.append(f"{s}\n{p.removeprefix('stack4-')}")
+            allr.append(100 * t["completion_rate"])
+            moved.append(100 * (t["completion_rate_displaced"] or 0.0))
+    x = np.arange(len(labels))
+    ax.bar(x - 0.2, allr, 0.4, label="all trials")
+    ax.bar(x + 0.2, moved, 0.4, label="target displaced")
+    ax.set_xticks(x, labels, fontsize=8)
+    ax.set_ylabel("completion [%]")
+    ax.set_ylim(0, 105)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

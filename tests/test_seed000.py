@@ -1,0 +1,62 @@
+"""The seed-000 pipeline end to end: the shipped learned skills assemble the sample product, and the bench
+writes the paper's tables and figures."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+@pytest.mark.slow
+def test_the_learned_skills_assemble_the_sample_product(tmp_path):
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "jigless.cli",
+            "assemble",
+            "--skills",
+            "learned",
+            "--trials",
+            "2",
+            "--seed",
+            "3",
+            "--displaced-fraction",
+            "1.0",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["completion_rate"] == 1.0  # two trials, both with the target displaced up to 5 cm
+    assert all(v == 1.0 for v in s["grasp_rate"].values())
+
+
+@pytest.mark.slow
+def test_bench_seed000_quick_writes_the_summary_keys_and_figures(tmp_path):
+    r = subprocess.run(
+        [sys.executable, "-m", "jigless.cli", "bench", "seed000", "--quick", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    s = json.loads((tmp_path / "summary.json").read_text())
+    for k in (
+        "completion_rate_plastic",
+        "completion_rate_metal",
+        "completion_rate_no_stn",
+        "completion_rate_baseline",
+    ):
+        assert 0.0 <= s[k] <= 1.0, k
+    for k in ("stn_rmse_scale", "stn_rmse_dx_px", "stn_rmse_dy_px"):
+        assert 0.0 < s[k] < 5.0, k
+    assert set(s["figure8"]) >= {"prior", "no-prior", "random-target"}  # the paper's three settings
+    for f in ("completion.png", "figure8/figure8.png", "shipped_learning_curves.png", "trials.jsonl"):
+        assert (tmp_path / f).exists(), f
+    lines = (tmp_path / "trials.jsonl").read_text().splitlines()
+    assert len(lines) == 2 * 2 * 3  # trials × products × skill sets, the same seeds in every set
+    assert "Table I" in r.stdout and "Table II" in r.stdout
