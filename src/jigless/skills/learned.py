@@ -120,10 +120,13 @@ class LearnedPlace:
     """Place and insert with the place Q-network; the base goes to the assembly area as in the baseline
     (there is nothing to place it on).
 
-    With the STN and ``looks`` = 2 (the default): the camera looks at the assembly area, the STN reads the
-    target's displacement, and equation (7) moves the view — the second look is taken over where the STN
-    puts the target, so that it is centred like the references the place model was trained on — and the
-    model chooses on that view, the placing pose moving with it. (Adding the STN's residual from the second
+    With the STN and ``looks`` = 3 (the default): the camera looks at the assembly area, the STN reads the
+    target's displacement, and equation (7) moves the view — the next look is taken over where the STN
+    puts the target, so that it is centred like the references the place model was trained on; the last
+    view is centred to a few tenths of a millimetre — and the model chooses on that view, the placing pose
+    moving with it. (The STN's estimate from one look over a target displaced by up to 5 cm was off by
+    0.6 / 0.9 mm RMSE in x / y, worst 1.8 mm, the stack being seen from the side; from the second 0.3 /
+    0.6 mm. On the 4 trials of the first bench run that failed with 2 looks, 3 looks assembled all.) (Adding the STN's residual from the second
     view as well counted the error twice: the fully convolutional model already follows the part within the
     view; on 5 seeded trials the part's axis ended 0.5–4.6 mm off with it, 0.2–0.6 mm without.) With
     ``looks`` = 1, the paper's literal form: the one view is aligned by the STN (warped), the model chooses
@@ -140,7 +143,7 @@ class LearnedPlace:
         stn: SpatialTransformer | None,
         env: PlaceEnvConfig | None = None,
         prior: str = "eq3",
-        looks: int = 2,
+        looks: int = 3,
         search_radius_m: float = PLACE_SEARCH_M,
     ) -> None:
         if looks < 1:
