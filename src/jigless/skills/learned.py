@@ -126,7 +126,8 @@ class LearnedPlace:
     view is centred to a few tenths of a millimetre — and the model chooses on that view, the placing pose
     moving with it. (The STN's estimate from one look over a target displaced by up to 5 cm was off by
     0.6 / 0.9 mm RMSE in x / y, worst 1.8 mm, the stack being seen from the side; from the second 0.3 /
-    0.6 mm. On the 4 trials of the first bench run that failed with 2 looks, 3 looks assembled all.) (Adding the STN's residual from the second
+    0.6 mm. On the 4 trials of the first bench run that failed with 2 looks, 3 looks assembled all.)
+    (Adding the STN's residual from the last
     view as well counted the error twice: the fully convolutional model already follows the part within the
     view; on 5 seeded trials the part's axis ended 0.5–4.6 mm off with it, 0.2–0.6 mm without.) With
     ``looks`` = 1, the paper's literal form: the one view is aligned by the STN (warped), the model chooses
