@@ -85,11 +85,18 @@ class ArmIK:
             vel = mink.solve_ik(self.config, tasks, STEP_DT, solver="daqp", damping=1e-9, limits=self.limits)
             self.config.integrate_inplace(vel, STEP_DT)
         err = self.task.compute_error(self.config)
+        if np.linalg.norm(err[:3]) < STALL_TOL_M and np.linalg.norm(err[3:]) < STALL_TOL_RAD:
+            return np.array(self.config.q[:6])  # stalled next to a joint limit, close enough
         raise IKError(
             f"IK did not converge for target {np.round(target.position, 4).tolist()} "
             f"(residual {np.linalg.norm(err[:3]) * 1e3:.2f} mm, {np.degrees(np.linalg.norm(err[3:])):.2f}°)"
         )
 
+
+STALL_TOL_M = 5e-4
+STALL_TOL_RAD = 0.009
+"""A solve that stalls within these of its target [m], [rad] is taken (seen: 0.22 mm off, next to a joint
+limit, over the last feeder slot — the trial ended in an IKError)."""
 
 HOMOTOPY_STEPS = 6
 """Intermediate targets of a far IK solve."""
