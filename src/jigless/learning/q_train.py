@@ -65,6 +65,19 @@ class QTrainRun:
     net: QNetConfig = field(default_factory=lambda: QNetConfig(init_q=0.5))
 
 
+def _view_offsets(env: PlaceEnv) -> dict[str, list[float]]:
+    """The STN's reading of this model's centred training views, per head (see
+    :func:`jigless.skills.learned.view_offsets`); none without STN weights."""
+    from jigless.learning.stn import load as load_stn
+    from jigless.skills.learned import view_offsets, weights_file
+
+    try:
+        stn = load_stn(weights_file("stn.pt")).eval()
+    except ConfigError:
+        return {}
+    return {str(k): [v[0], v[1]] for k, v in view_offsets(env, stn).items()}
+
+
 def prior_name(run: QTrainRun) -> str:
     """The action prior a run explores and acts within: "cad" (:func:`cad_place_prior`), "eq3" or "none"."""
     if not run.use_prior:
@@ -155,7 +168,10 @@ def train_q(
         if progress is not None:
             progress(ep + 1, r)
     train_s = time.perf_counter() - t0
-    learner.save(out_dir / f"{run.kind}.pt", {"prior": prior_name(run), "kind": run.kind})
+    meta: dict[str, Any] = {"prior": prior_name(run), "kind": run.kind}
+    if isinstance(env, PlaceEnv) and not run.place_env.random_target:
+        meta["view_offsets_m"] = _view_offsets(env)
+    learner.save(out_dir / f"{run.kind}.pt", meta)
     rewards = []
     for k in range(run.eval_episodes):  # greedy, on episodes the training never drew
         hm = env.reset(np.random.default_rng([run.seed, 10**6 + k]))

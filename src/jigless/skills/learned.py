@@ -26,7 +26,7 @@ from jigless.learning.heightmap_dqn import (
     action_prior,
     best_action,
 )
-from jigless.learning.place_env import PlaceEnvConfig, cad_place_prior, look_at_area, place_head
+from jigless.learning.place_env import PlaceEnv, PlaceEnvConfig, cad_place_prior, look_at_area, place_head
 from jigless.learning.stn import SpatialTransformer, compensate, warp
 from jigless.learning.stn import load as load_stn
 from jigless.planning.tasks import Action, primitives
@@ -146,6 +146,7 @@ class LearnedPlace:
         prior: str = "eq3",
         looks: int = 3,
         search_radius_m: float = PLACE_SEARCH_M,
+        view_offsets_m: dict[int, tuple[float, float]] | None = None,
     ) -> None:
         if looks < 1:
             raise ConfigError(f"looks must be at least 1, got {looks}")
@@ -155,6 +156,7 @@ class LearnedPlace:
         self.env = env or PlaceEnvConfig()
         self.looks = looks if stn is not None else 1
         self.search_radius_m = search_radius_m
+        self.view_offsets_m = view_offsets_m or {}
         self._base = CadPlaceInsert()
 
     def run(self, cell: Cell, step: AssemblyStep, knowledge: Knowledge, memory: Memory) -> SkillResult:
@@ -177,7 +179,8 @@ class LearnedPlace:
                 th = self.stn.theta(torch.from_numpy(hm.data)[None, None]).numpy().astype(np.float64)
                 info[f"stn_theta_{look}"] = th.round(5).tolist()
                 cx, cy, _ = compensate((centre[0], centre[1], 0.0), th, hm.pixel_m, self.env.pixels)
-                centre = (cx, cy)
+                ox, oy = self.view_offsets_m.get(head, (0.0, 0.0))  # the STN's reading of a centred view
+                centre = (cx - ox, cy - oy)
             hm = look_at_area(cell, centre, self.env.crop_m, self.env.pixels)
             if self.stn is not None and self.looks == 1:  # the paper's one look: align, choose, move
                 x_img = torch.from_numpy(hm.data)[None, None]
@@ -228,6 +231,29 @@ def learned_skills(use_stn: bool = True) -> tuple[LearnedGrasp, LearnedPlace]:
     grasp = Learner.load_net(weights_file("grasp.pt"))
     place_file = weights_file("place.pt")
     place = Learner.load_net(place_file)
-    prior = str(Learner.load_meta(place_file).get("prior", "eq3"))
+    meta = Learner.load_meta(place_file)
+    prior = str(meta.get("prior", "eq3"))
+    offsets = {int(k): (float(v[0]), float(v[1])) for k, v in meta.get("view_offsets_m", {}).items()}
     stn = load_stn(weights_file("stn.pt")) if use_stn else None
-    return LearnedGrasp(grasp), LearnedPlace(place, stn, prior=prior)
+    return LearnedGrasp(grasp), LearnedPlace(place, stn, prior=prior, view_offsets_m=offsets)
+
+
+def view_offsets(env: PlaceEnv, stn: SpatialTransformer, repeats: int = 2) -> dict[int, tuple[float, float]]:
+    """Per place head, where the STN puts a target that is exactly centred [m] — in the place model's own
+    training views (the grasped part held over its target, as the place episodes stage it). The learned
+    place subtracts it from every estimate, so that its last view is centred as the model's training views
+    were (without it the view kept a bias of −0.6 to −0.9 mm in y on both products)."""
+    area = env.cfg.assembly_area
+    out: dict[int, tuple[float, float]] = {}
+    rng = np.random.default_rng(0)
+    for k in range(1, len(env.plan.steps)):
+        est = []
+        for _ in range(repeats):
+            hm = env.reset(rng, k=k)
+            with torch.no_grad():
+                th = stn.theta(torch.from_numpy(hm.data)[None, None]).numpy().astype(np.float64)
+            cx, cy, _ = compensate((area[0], area[1], 0.0), th, hm.pixel_m, hm.data.shape[0])
+            est.append((cx - env.target_xy[0], cy - env.target_xy[1]))
+        m = np.mean(est, axis=0)
+        out[place_head(k)] = (float(m[0]), float(m[1]))
+    return out
