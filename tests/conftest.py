@@ -21,3 +21,13 @@ def plastic(sample_dir):
 
     p = read_step(sample_dir / "stack4-plastic.step")
     return p, analyze(p)
+
+
+def run_cli(*args, **kw):
+    """``python -m jigless.cli ARGS`` in a subprocess, output captured as text (``kw``: env, cwd)."""
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "jigless.cli", *map(str, args)], capture_output=True, text=True, **kw
+    )

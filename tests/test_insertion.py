@@ -180,14 +180,10 @@ def test_bench_insertion_writes_one_row_per_strategy_and_sample(tmp_path):
 @pytest.mark.slow
 def test_bench_seed001_quick_reports_the_papers_figures(tmp_path):
     import json
-    import subprocess
-    import sys
 
-    r = subprocess.run(
-        [sys.executable, "-m", "jigless.cli", "bench", "seed001", "--quick", "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-    )
+    from conftest import run_cli
+
+    r = run_cli("bench", "seed001", "--quick", "--out", tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads((tmp_path / "summary.json").read_text())
     for k in ("success_rate", "mean_completion_time_s", "mean_max_force_n", "efficiency_gain"):

@@ -44,17 +44,11 @@ def test_a_place_at_the_target_earns_1_and_3_mm_off_earns_0(plastic):
 
 def test_learned_skills_without_weights_are_one_clear_error(tmp_path):
     import os
-    import subprocess
-    import sys
+
+    from conftest import run_cli
 
     env = {**os.environ, "JIGLESS_WEIGHTS": str(tmp_path)}
-    r = subprocess.run(
-        [sys.executable, "-m", "jigless.cli", "assemble", "--skills", "learned", "--trials", "1"],
-        capture_output=True,
-        text=True,
-        env=env,
-        cwd=tmp_path,
-    )
+    r = run_cli("assemble", "--skills", "learned", "--trials", 1, env=env, cwd=tmp_path)
     assert r.returncode == 1
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "grasp.pt" in lines[0] and "jigless train grasp" in lines[0]

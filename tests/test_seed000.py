@@ -2,33 +2,26 @@
 writes the paper's tables and figures."""
 
 import json
-import subprocess
-import sys
 
 import pytest
+
+from conftest import run_cli
 
 
 @pytest.mark.slow
 def test_the_learned_skills_assemble_the_sample_product(tmp_path):
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "jigless.cli",
-            "assemble",
-            "--skills",
-            "learned",
-            "--trials",
-            "2",
-            "--seed",
-            "3",
-            "--displaced-fraction",
-            "1.0",
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
+    r = run_cli(
+        "assemble",
+        "--skills",
+        "learned",
+        "--trials",
+        2,
+        "--seed",
+        3,
+        "--displaced-fraction",
+        1.0,
+        "--out",
+        tmp_path,
     )
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads((tmp_path / "summary.json").read_text())
@@ -38,11 +31,7 @@ def test_the_learned_skills_assemble_the_sample_product(tmp_path):
 
 @pytest.mark.slow
 def test_bench_seed000_quick_writes_the_summary_keys_and_figures(tmp_path):
-    r = subprocess.run(
-        [sys.executable, "-m", "jigless.cli", "bench", "seed000", "--quick", "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-    )
+    r = run_cli("bench", "seed000", "--quick", "--out", tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads((tmp_path / "summary.json").read_text())
     for k in (

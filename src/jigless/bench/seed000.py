@@ -14,7 +14,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import time
@@ -26,6 +25,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from jigless.learning.q_train import episode_rewards, moving_mean
 from jigless.runs.campaign import append_jsonl, run_campaign, summarize, write_json
 from jigless.runs.trial import TrialConfig, TrialResult, load
 from jigless.samples import sample_path
@@ -94,23 +94,17 @@ def figure8(
     return res
 
 
-def _rewards(log: Path) -> np.ndarray:
-    with log.open() as f:
-        return np.array([float(r["reward"]) for r in csv.DictReader(f)])
-
-
 def _curve_stats(log: Path) -> dict[str, Any]:
     """Success rate over the first and the last half of a training log, and the episode at which the
     moving success rate (window 50) first reached 0.5 (None: never)."""
-    r = _rewards(log) > 0
+    r = episode_rewards(log) > 0
     n = len(r)
-    k = min(50, max(1, n))
-    mov = np.convolve(r, np.ones(k) / k, mode="valid") if n else np.zeros(0)
+    x, mov = moving_mean(r.astype(float), 50)
     hit = np.flatnonzero(mov >= 0.5)
     return {
         "success_first_half": float(r[: n // 2].mean()) if n >= 2 else None,
         "success_last_half": float(r[n // 2 :].mean()) if n else None,
-        "episodes_to_half_success": int(hit[0] + k) if len(hit) else None,
+        "episodes_to_half_success": int(x[hit[0]] + 1) if len(hit) else None,
     }
 
 
@@ -125,11 +119,9 @@ def plot_success_curves(logs: dict[str, Path], path: Path, window: int = 50) -> 
     for name, log in logs.items():
         if not log.exists():
             continue
-        r = (_rewards(log) > 0).astype(float)
-        if len(r) == 0:
-            continue
-        k = max(1, min(window, len(r)))
-        ax.plot(np.arange(k, len(r) + 1), np.convolve(r, np.ones(k) / k, mode="valid"), label=name)
+        x, y = moving_mean((episode_rewards(log) > 0).astype(float), window)
+        if len(x):
+            ax.plot(x + 1, y, label=name)
     ax.set_xlabel("training episode")
     ax.set_ylabel(f"success rate (moving mean of {window})")
     ax.set_ylim(-0.02, 1.02)

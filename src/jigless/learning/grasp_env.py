@@ -37,8 +37,12 @@ LIFTED_M = 0.01
 def jaw_yaw(rotation: int, rotations: int) -> float:
     """The tool yaw [rad] of Q-map rotation ``rotation`` of ``rotations``: a parallel gripper is the same
     turned by π, so the 2π/R steps are taken modulo π into [−π/2, π/2) (the wrist's comfortable range)."""
-    a = 2 * math.pi * rotation / rotations
-    return (a + math.pi / 2) % math.pi - math.pi / 2
+    return half_turn(2 * math.pi * rotation / rotations)
+
+
+def half_turn(yaw: float) -> float:
+    """``yaw`` [rad] taken modulo π into [−π/2, π/2): a parallel gripper is the same turned by π."""
+    return (yaw + math.pi / 2) % math.pi - math.pi / 2
 
 
 @dataclass(frozen=True)

@@ -123,7 +123,7 @@ class HeightmapQNet(nn.Module):
         for h in self.heads:
             assert isinstance(h, nn.Conv2d) and h.bias is not None
             nn.init.constant_(h.bias, self.cfg.init_q)
-        self._grids: dict[tuple[int, int, int], tuple[torch.Tensor, torch.Tensor]] = {}
+        self._grids: dict[tuple[int, int, int], torch.Tensor] = {}
         self._ups: dict[tuple[int, int, int, int], tuple[torch.Tensor, torch.Tensor]] = {}
 
     def angles(self) -> list[float]:
@@ -137,12 +137,11 @@ class HeightmapQNet(nn.Module):
             self._ups[key] = (_bicubic_matrix(h0, h), _bicubic_matrix(w0, w))
         return self._ups[key]
 
-    def _rot_grids(self, h: int, w: int) -> tuple[torch.Tensor, torch.Tensor]:
-        key = (h, w, self.cfg.rotations)
+    def _rot_grids(self, h: int, w: int, sign: int) -> torch.Tensor:
+        """Sampling grids (R, h, w, 2) turning an image by ``sign``·2πk/R, one per rotation k."""
+        key = (h, w, sign)
         if key not in self._grids:
-            fwd = torch.cat([rotation_grid(a, (h, w)) for a in self.angles()])
-            back = torch.cat([rotation_grid(-a, (h, w)) for a in self.angles()])
-            self._grids[key] = (fwd, back)
+            self._grids[key] = torch.cat([rotation_grid(sign * a, (h, w)) for a in self.angles()])
         return self._grids[key]
 
     def forward(
@@ -153,7 +152,7 @@ class HeightmapQNet(nn.Module):
         x = heightmap.reshape(1, 1, *heightmap.shape[-2:]).float()
         h, w = x.shape[-2:]
         d = self.cfg.downsample  # the rotated copies are sampled at 1/d resolution directly
-        fwd, back = self._rot_grids(h // d, w // d)[0], self._rot_grids(h, w)[1]
+        fwd, back = self._rot_grids(h // d, w // d, 1), self._rot_grids(h, w, -1)
         if rotations is not None:
             fwd, back = fwd[rotations], back[rotations]
         z = F.grid_sample(x.expand(len(fwd), 1, h, w), fwd, align_corners=False) * 50.0  # cm → order one

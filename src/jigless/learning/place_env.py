@@ -32,7 +32,7 @@ from jigless.sim.heightmap import Heightmap, heightmap
 from jigless.sim.staging import hold_in_gripper, place_upright, stage_assembled
 from jigless.sim.world import build_world
 from jigless.skills.base import Knowledge, Memory
-from jigless.skills.cad_guided import CadGrasp, place_insert_at, step_geometry
+from jigless.skills.cad_guided import CadGrasp, declare_payload, place_insert_at, step_geometry
 from jigless.skills.localize import camera_over
 
 
@@ -92,6 +92,9 @@ def place_head(step_index: int) -> int:
 
 CAD_PRIOR_BAND_M = 0.0015
 """Half width of the height band of the CAD-informed place prior [m]."""
+_yy, _xx = np.mgrid[-2:3, -2:3]
+_FACE_DISC = _yy**2 + _xx**2 <= 4
+"""The opening that keeps faces of the CAD prior: a disc of radius 2 px."""
 COAXIAL_TOL_M = 0.001
 """Parts whose axes lie this close [m] in the CAD assembly share the moving part's axis."""
 
@@ -108,7 +111,8 @@ def cad_place_prior(
     Equation (3) admits every pixel of the sub-assembly; this admits the mating feature's face only. None
     where the CAD gives no such height (hollow or non-turned parts) or no pixel matches: fall back to (3)."""
     plan = knowledge.plan
-    step = plan.steps[step_index]
+    if plan.steps[step_index].joint.type == JointType.BASE:
+        return None
 
     def axis(i: int) -> NDArray[np.float64]:
         st = plan.steps[i]
@@ -120,14 +124,13 @@ def cad_place_prior(
         top = knowledge.parts[plan.steps[i].part].axis_top_z
         if top is not None and float(np.hypot(*(axis(i) - here))) < COAXIAL_TOL_M:
             tops.append(top)
-    if not tops or step.joint.type == JointType.BASE:
+    if not tops:
         return None
     h = max(tops) - knowledge.parts[plan.base].bottom_z
     mask = np.abs(np.asarray(heightmap_m) - h) < band_m
     # a face, not the slope of an edge: a resampled (e.g. STN-aligned) map blends heights across a step,
     # so a thin ring at the band's height runs round every taller part's rim
-    yy, xx = np.mgrid[-2:3, -2:3]
-    mask = binary_opening(mask, structure=yy**2 + xx**2 <= 4)
+    mask = binary_opening(mask, structure=_FACE_DISC)
     return np.asarray(mask, dtype=bool) if mask.any() else None
 
 
@@ -182,7 +185,7 @@ class PlaceEnv:
             w, step.part, facts.height, 2 * grip_radius(part, g), g, 0.0, self.cfg.gripper.stroke_m
         )
         cell.grip()
-        cell.set_payload(facts.mass, (0.0, 0.0, g - (facts.com_z - facts.bottom_z)))
+        declare_payload(cell, facts, g)
 
     def prior(self, hm: Heightmap) -> NDArray[np.bool_] | None:
         """The CAD-informed action prior of this episode (None: equation (3)'s)."""

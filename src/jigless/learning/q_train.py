@@ -26,7 +26,9 @@ from jigless.cad.product import Product
 from jigless.errors import ConfigError
 from jigless.learning.grasp_env import GraspEnv, GraspEnvConfig
 from jigless.learning.heightmap_dqn import Learner, QNetConfig
-from jigless.learning.place_env import PlaceEnv, PlaceEnvConfig
+from jigless.learning.place_env import PlaceEnv, PlaceEnvConfig, place_head
+from jigless.learning.stn import SpatialTransformer, compensate
+from jigless.learning.stn import load as load_stn
 from jigless.sim.config import CellConfig
 
 
@@ -65,11 +67,30 @@ class QTrainRun:
     net: QNetConfig = field(default_factory=lambda: QNetConfig(init_q=0.5))
 
 
+def view_offsets(env: PlaceEnv, stn: SpatialTransformer, repeats: int = 2) -> dict[int, tuple[float, float]]:
+    """Per place head, where the STN puts a target that is exactly centred [m] — in the place model's own
+    training views (the grasped part held over its target, as the place episodes stage it). The learned
+    place subtracts it from every estimate, so that its last view is centred as the model's training views
+    were (without it the view kept a bias of −0.6 to −0.9 mm in y on both products)."""
+    area = env.cfg.assembly_area
+    out: dict[int, tuple[float, float]] = {}
+    rng = np.random.default_rng(0)
+    for k in range(1, len(env.plan.steps)):
+        est = []
+        for _ in range(repeats):
+            hm = env.reset(rng, k=k)
+            with torch.no_grad():
+                th = stn.theta(torch.from_numpy(hm.data)[None, None]).numpy().astype(np.float64)
+            cx, cy, _ = compensate((area[0], area[1], 0.0), th, hm.pixel_m, hm.data.shape[0])
+            est.append((cx - env.target_xy[0], cy - env.target_xy[1]))
+        m = np.mean(est, axis=0)
+        out[place_head(k)] = (float(m[0]), float(m[1]))
+    return out
+
+
 def _view_offsets(env: PlaceEnv) -> dict[str, list[float]]:
-    """The STN's reading of this model's centred training views, per head (see
-    :func:`jigless.skills.learned.view_offsets`); none without STN weights."""
-    from jigless.learning.stn import load as load_stn
-    from jigless.skills.learned import view_offsets, weights_file
+    """:func:`view_offsets` with the STN in use, for a weight file's meta; none without STN weights."""
+    from jigless.skills.learned import weights_file
 
     try:
         stn = load_stn(weights_file("stn.pt")).eval()
@@ -191,15 +212,23 @@ def train_q(
     return metrics
 
 
+def episode_rewards(log: Path) -> np.ndarray:
+    """The reward column of an ``episodes.csv``."""
+    with log.open() as f:
+        return np.array([float(x["reward"]) for x in csv.DictReader(f)])
+
+
+def moving_mean(values: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
+    """(index of each window's last value, mean over the window); the window shrinks to short series."""
+    if len(values) == 0:
+        return np.zeros(0), np.zeros(0)
+    k = max(1, min(window, len(values)))
+    return np.arange(k - 1, len(values)), np.convolve(values, np.ones(k) / k, mode="valid")
+
+
 def read_curve(log: Path, window: int = 25) -> tuple[np.ndarray, np.ndarray]:
     """(episode, moving mean of the reward) from an ``episodes.csv``."""
-    with log.open() as f:
-        rows = list(csv.DictReader(f))
-    r = np.array([float(x["reward"]) for x in rows])
-    if len(r) == 0:
-        return np.zeros(0), np.zeros(0)
-    k = max(1, min(window, len(r)))
-    return np.arange(k - 1, len(r)), np.convolve(r, np.ones(k) / k, mode="valid")
+    return moving_mean(episode_rewards(log), window)
 
 
 def plot_curve(log: Path, path: Path, label: str) -> None:

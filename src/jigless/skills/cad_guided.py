@@ -94,6 +94,12 @@ class CadPlaceInsert:
 Quat = tuple[float, float, float, float]
 
 
+def declare_payload(cell: Cell, facts: PartFacts, tcp_z: float) -> None:
+    """Declare the held part's CAD mass and centre of mass to the controllers and the wrist sensor, for a
+    part standing on the table grasped with the TCP ``tcp_z`` [m] above its bottom (tool z points down)."""
+    cell.set_payload(facts.mass, (0.0, 0.0, tcp_z - (facts.com_z - facts.bottom_z)))
+
+
 def grasp_at(cell: Cell, facts: PartFacts, tcp_z: float, xy: tuple[float, float], down: Quat) -> float:
     """The top-down grasp motion: over the part, down to ``tcp_z`` [m], close, declare the payload (CAD mass
     and centre of mass, tool z down), lift; returns the jaw width [m] the jaws stopped at."""
@@ -101,7 +107,7 @@ def grasp_at(cell: Cell, facts: PartFacts, tcp_z: float, xy: tuple[float, float]
     cell.move_linear(Pose.from_arrays((xy[0], xy[1], tcp_z), down), speed_mps=0.15)
     cell.grip()
     width = cell.gripper_width()
-    cell.set_payload(facts.mass, (0.0, 0.0, tcp_z - (facts.com_z - facts.bottom_z)))
+    declare_payload(cell, facts, tcp_z)
     cell.move_linear(Pose.from_arrays((xy[0], xy[1], facts.height + LIFT_M), down), speed_mps=0.25)
     return width
 
@@ -136,15 +142,16 @@ def place_insert_at(
     elif search_radius_m > 0:
         # touch down lightly first: a part off its mate stalls on the face, where a search still finds it
         # (the full push would shove it into the edge, jam it and push the sub-assembly away)
-        light = ((1500.0, 1500.0, 0.0), 60.0)  # force control along z: the push alone presses
+        light = _force_control_z(cell)  # the push alone presses
         cell.move_compliant(
             seat, force=(0.0, 0.0, -SEARCH_PUSH_N), speed_mps=0.03, timeout_s=0.8, stiffness=light
         )
-        if cell.tool_pose().position[2] > seat_z + step.joint.depth - SEARCH_ENGAGED_M:
+        searched = cell.tool_pose().position[2] > seat_z + step.joint.depth - SEARCH_ENGAGED_M
+        if searched:
             _spiral_search(cell, target, down, search_radius_m)
-            here = cell.tool_pose().position
-            lift_xy = (float(here[0]), float(here[1]))  # straight up from where the search left the part
         here = cell.tool_pose().position
+        if searched:  # straight up from where the search left the part
+            lift_xy = (float(here[0]), float(here[1]))
         home = Pose.from_arrays((here[0], here[1], seat_z), down)
         res = cell.move_compliant(home, force=push, speed_mps=0.03, timeout_s=2.0)
     else:
@@ -166,18 +173,23 @@ SEARCH_ENGAGED_M = 0.0005
 """A part that stalls less than this into its mate's engagement length sits on the face [m]."""
 
 
-def _spiral_search(cell: Cell, target: tuple[float, float], down: Quat, radius_m: float) -> bool:
-    """Slide the stalled part along a spiral about ``target`` pressing down; True once it drops."""
+def _force_control_z(cell: Cell) -> tuple[tuple[float, float, float], float]:
+    """The cell's Cartesian stiffness with none along z: a push along z is then pure force control."""
+    k, k_rot = cell.cfg.control.cart_stiffness
+    return (k, k, 0.0), k_rot
+
+
+def _spiral_search(cell: Cell, target: tuple[float, float], down: Quat, radius_m: float) -> None:
+    """Slide the stalled part along a spiral about ``target`` pressing down, until it drops."""
     z = cell.tool_pose().position[2]
     path = np.asarray(target) + spiral(SEARCH_PITCH_M, radius_m, 0.0003)
     pts = np.column_stack([path, np.full(len(path), z)])
-    r = cell.move_compliant(
+    cell.move_compliant(
         Pose.from_arrays(pts[-1], down),
         path=pts,
         force=(0.0, 0.0, -SEARCH_PUSH_N),
         speed_mps=0.01,
-        stiffness=((1500.0, 1500.0, 0.0), 60.0),  # force control along z
+        stiffness=_force_control_z(cell),
         timeout_s=0.1,
         guard=lambda _w, x: bool(x[2] < z - SEARCH_DROP_M),
     )
-    return r.stopped

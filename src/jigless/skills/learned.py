@@ -18,7 +18,7 @@ from scipy.ndimage import label
 
 from jigless.cad.plan import AssemblyStep, JointType
 from jigless.errors import ConfigError
-from jigless.learning.grasp_env import LOOK_STANDOFF_M, GraspEnvConfig, jaw_yaw
+from jigless.learning.grasp_env import LOOK_STANDOFF_M, GraspEnvConfig, half_turn, jaw_yaw
 from jigless.learning.heightmap_dqn import (
     DECISION_SMOOTH_PX,
     HeightmapQNet,
@@ -26,7 +26,7 @@ from jigless.learning.heightmap_dqn import (
     action_prior,
     best_action,
 )
-from jigless.learning.place_env import PlaceEnv, PlaceEnvConfig, cad_place_prior, look_at_area, place_head
+from jigless.learning.place_env import PlaceEnvConfig, cad_place_prior, look_at_area, place_head
 from jigless.learning.stn import SpatialTransformer, compensate, warp
 from jigless.learning.stn import load as load_stn
 from jigless.planning.tasks import Action, primitives
@@ -164,7 +164,7 @@ class LearnedPlace:
             return self._base.run(cell, step, knowledge, memory)
         t0 = cell.time
         info: dict[str, object] = {}
-        head = place_head(knowledge.plan.steps.index(step))
+        head = place_head(step.index)
         if head >= self.net.cfg.heads:
             raise ConfigError(
                 f"the place model has {self.net.cfg.heads} heads, step {step.part!r} needs head {head}: "
@@ -198,7 +198,7 @@ class LearnedPlace:
                 k, row, col = self._choose(hm.data, knowledge, step, head)
                 x, y = hm.cell_center(row, col)
                 phi = 2 * np.pi * k / self.env.rotations
-        yaw = (phi + np.pi / 2) % np.pi - np.pi / 2  # the jaws are symmetric under a half turn
+        yaw = half_turn(phi)
         ux, uy = finger_axis(yaw)  # the TCP goes where the held part's axis should, less its offset
         x, y = x - memory.in_hand_offset_m * ux, y - memory.in_hand_offset_m * uy
         info["place_xy"] = (round(x, 6), round(y, 6))
@@ -220,7 +220,7 @@ class LearnedPlace:
         if self.prior == "none":
             return None
         if self.prior == "cad":
-            mask = cad_place_prior(hm, knowledge, knowledge.plan.steps.index(step))
+            mask = cad_place_prior(hm, knowledge, step.index)
             if mask is not None:
                 return mask
         return action_prior(hm)
@@ -236,24 +236,3 @@ def learned_skills(use_stn: bool = True) -> tuple[LearnedGrasp, LearnedPlace]:
     offsets = {int(k): (float(v[0]), float(v[1])) for k, v in meta.get("view_offsets_m", {}).items()}
     stn = load_stn(weights_file("stn.pt")) if use_stn else None
     return LearnedGrasp(grasp), LearnedPlace(place, stn, prior=prior, view_offsets_m=offsets)
-
-
-def view_offsets(env: PlaceEnv, stn: SpatialTransformer, repeats: int = 2) -> dict[int, tuple[float, float]]:
-    """Per place head, where the STN puts a target that is exactly centred [m] — in the place model's own
-    training views (the grasped part held over its target, as the place episodes stage it). The learned
-    place subtracts it from every estimate, so that its last view is centred as the model's training views
-    were (without it the view kept a bias of −0.6 to −0.9 mm in y on both products)."""
-    area = env.cfg.assembly_area
-    out: dict[int, tuple[float, float]] = {}
-    rng = np.random.default_rng(0)
-    for k in range(1, len(env.plan.steps)):
-        est = []
-        for _ in range(repeats):
-            hm = env.reset(rng, k=k)
-            with torch.no_grad():
-                th = stn.theta(torch.from_numpy(hm.data)[None, None]).numpy().astype(np.float64)
-            cx, cy, _ = compensate((area[0], area[1], 0.0), th, hm.pixel_m, hm.data.shape[0])
-            est.append((cx - env.target_xy[0], cy - env.target_xy[1]))
-        m = np.mean(est, axis=0)
-        out[place_head(k)] = (float(m[0]), float(m[1]))
-    return out
