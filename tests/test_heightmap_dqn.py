@@ -11,6 +11,7 @@ from jigless.learning.heightmap_dqn import (
     QNetConfig,
     action_prior,
     best_action,
+    best_point,
     grasp_reward,
     place_reward,
 )
@@ -158,3 +159,21 @@ def test_a_blurred_decision_takes_the_middle_of_a_plateau_not_its_edge():
     assert best_action(q)[1:] == (10, 10)
     k, i, j = best_action(q, smooth_px=2.0)
     assert k == 1 and abs(i - 15) <= 1 and abs(j - 15) <= 1
+
+
+@pytest.mark.parametrize("centre", [(15.5, 15.5), (20.0, 12.5), (9.25, 30.75)])
+def test_the_sub_pixel_decision_finds_a_plateaus_centre_between_pixels(centre):
+    """A centred target lies on a pixel corner: every pixel decision is half a pixel off, the refined one
+    is not."""
+    yy, xx = np.mgrid[:40, :40]
+    q = np.zeros((3, 40, 40), np.float32)
+    q[2] = np.exp(-((yy - centre[0]) ** 2 + (xx - centre[1]) ** 2) / (2 * 3.0**2))
+    k, i, j = best_point(q, smooth_px=2.0)
+    assert k == 2
+    assert abs(i - centre[0]) < 0.1 and abs(j - centre[1]) < 0.1
+    ki, ii, ji = best_action(q, smooth_px=2.0)
+    assert ki == k and abs(i - ii) <= 0.5 and abs(j - ji) <= 0.5  # refined within the chosen pixel
+    prior = np.zeros((40, 40), bool)
+    prior[:, :5] = True  # only the left edge is allowed: the refinement stays on the allowed pixel
+    k, i, j = best_point(q, prior, smooth_px=2.0)
+    assert prior[round(i), round(j)] and abs(j - round(j)) <= 0.5

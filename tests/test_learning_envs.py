@@ -71,3 +71,19 @@ def test_the_cad_place_prior_is_the_mating_face_and_holds_the_target(plastic):
         rows, cols = np.nonzero(cad)
         assert max(np.ptp(rows), np.ptp(cols)) * hm.pixel_m < 0.012  # ≤ the Ø10 mm shaft or bore
     env.cell.close()
+
+
+def test_the_learned_grasp_closes_on_the_chosen_parts_footprint_centre():
+    from jigless.learning.heightmap_dqn import action_prior
+    from jigless.sim.heightmap import Heightmap
+    from jigless.skills.learned import footprint_centre
+
+    yy, xx = np.mgrid[:64, :64]
+    data = np.zeros((64, 64), np.float32)
+    data[(yy - 20) ** 2 + (xx - 40) ** 2 <= 64] = 0.03  # the chosen part, centred at (row 20, col 40)
+    data[(yy - 50) ** 2 + (xx - 10) ** 2 <= 36] = 0.02  # another part
+    hm = Heightmap(data, (0.1, -0.2), 0.001)
+    prior = action_prior(hm.data)
+    cx, cy = footprint_centre(hm, prior, (23.4, 37.2))  # the network's point, off the part's centre
+    assert np.allclose((cx, cy), hm.cell_center(20, 40), atol=1e-9)
+    assert np.allclose(footprint_centre(hm, prior, (2.0, 2.0)), hm.cell_center(2.0, 2.0))  # off every part

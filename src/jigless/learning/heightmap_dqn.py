@@ -197,6 +197,37 @@ DECISION_SMOOTH_PX = 2.0
 """The blur of :func:`best_action` the learned skills decide with [px]."""
 
 
+def best_point(
+    q: torch.Tensor | NDArray[np.floating[Any]],
+    prior: NDArray[np.bool_] | None = None,
+    smooth_px: float = DECISION_SMOOTH_PX,
+) -> tuple[int, float, float]:
+    """:func:`best_action` (blurred by ``smooth_px`` > 0) with the pixel refined to a sub-pixel (row, column):
+    the vertex of a parabola through the blurred best-rotation map at the chosen pixel and its two
+    neighbours, per axis, kept within that pixel (±0.5 px).
+
+    A decision on the pixel grid is up to half a pixel off in each axis — on the 0.16 m place view
+    (0.71 mm/px) a centred target lies on a pixel corner, so every pixel choice was 0.5 mm off diagonally,
+    most of a snap fit's ±0.7 mm capture, and the rest of the error then pushed the product aside."""
+    if smooth_px <= 0:
+        raise ValueError(f"best_point needs a blur (smooth_px > 0), got {smooth_px}")
+    k, i, j = best_action(q, prior, smooth_px)
+    qa = q.detach().cpu().numpy() if isinstance(q, torch.Tensor) else np.asarray(q)
+    m = gaussian_filter(qa.max(axis=0).astype(np.float64), smooth_px)
+    return k, i + _vertex(m[:, j], i), j + _vertex(m[i, :], j)
+
+
+def _vertex(line: NDArray[np.float64], i: int) -> float:
+    """Offset [px] of the maximum of the parabola through ``line[i - 1 : i + 2]``, within ±0.5."""
+    if i == 0 or i == len(line) - 1:
+        return 0.0
+    a, b, c = line[i - 1], line[i], line[i + 1]
+    curv = a - 2.0 * b + c
+    if curv >= 0.0:  # not a maximum along this axis (flat or a saddle): keep the pixel's centre
+        return 0.0
+    return float(np.clip(0.5 * (a - c) / curv, -0.5, 0.5))
+
+
 @dataclass
 class Transition:
     heightmap: NDArray[np.float32]

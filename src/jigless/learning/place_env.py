@@ -75,10 +75,9 @@ def grip_radius(part: Part, height_m: float) -> float:
 
 def look_at_area(cell: Cell, area: tuple[float, float], crop_m: float, pixels: int) -> Heightmap:
     """The heightmap of the assembly area as the STN's references see it: the wrist camera
-    :data:`REFERENCE_STANDOFF_M` above the table over the area (a held part hangs out of its view)."""
-    here = cell.tool_pose().p
-    safe = max(here[2], REFERENCE_STANDOFF_M - 0.06)
-    cell.move_linear(Pose.from_arrays((here[0], here[1], safe), tool_down()), 0.25)
+    :data:`REFERENCE_STANDOFF_M` above the table over the area (a held part hangs out of its view). One
+    collision-free joint move from wherever the tool is (a straight lift first failed over the farthest
+    feeder slot, where the stretched arm cannot rise that high)."""
     cell.move_to(camera_over(cell, area, REFERENCE_STANDOFF_M))
     return heightmap(cell.capture_depth(), area, crop_m, pixels)
 

@@ -24,7 +24,7 @@ from jigless.learning.heightmap_dqn import (
     HeightmapQNet,
     Learner,
     action_prior,
-    best_action,
+    best_point,
 )
 from jigless.learning.place_env import PlaceEnvConfig, cad_place_prior, look_at_area, place_head
 from jigless.learning.stn import SpatialTransformer, compensate, warp
@@ -65,13 +65,21 @@ def weights_file(name: str) -> Path:
 
 
 class LearnedGrasp:
-    """Grasp from the feeder with the grasp Q-network: heightmap of the slot, argmax of Q·AP (eq. 4), a
-    top-down grasp at the CAD grasp height."""
+    """Grasp from the feeder with the grasp Q-network: heightmap of the slot, argmax of Q·AP (eq. 4) — the
+    part, the jaw rotation and the point —, a top-down grasp at the CAD grasp height.
+
+    With ``centre`` (the default) the jaws close on the centre of the chosen part's footprint in the same
+    heightmap rather than on the network's point: jaws closing off-centre shove the part across the table
+    until it is centred between them, and a tall part tips doing so (measured: the shaft grasped 1.4 mm
+    off-centre across the jaws tilted 0.36° in them and jammed in its snap fit; grasped on its centre,
+    0.01°). Without it the grasp is the network's own and the part's offset along the fingers is kept in
+    :class:`Memory` for the place."""
 
     name = "learned_grasp"
 
-    def __init__(self, net: HeightmapQNet, env: GraspEnvConfig | None = None) -> None:
+    def __init__(self, net: HeightmapQNet, env: GraspEnvConfig | None = None, centre: bool = True) -> None:
         self.net = net.eval()
+        self.centre = centre
         self.env = env or GraspEnvConfig()
 
     def run(self, cell: Cell, step: AssemblyStep, knowledge: Knowledge, memory: Memory) -> SkillResult:
@@ -86,13 +94,24 @@ class LearnedGrasp:
         if not prior.any():
             return SkillResult(False, cell.time - t0, {"reason": "nothing at the feeder"})
         with torch.no_grad():
-            k, row, col = best_action(self.net(torch.from_numpy(hm.data)), prior, DECISION_SMOOTH_PX)
-        x, y = hm.cell_center(row, col)
+            k, row_f, col_f = best_point(self.net(torch.from_numpy(hm.data)), prior, DECISION_SMOOTH_PX)
+        row, col = round(row_f), round(col_f)
+        x, y = hm.cell_center(row_f, col_f)
         yaw = jaw_yaw(k, self.env.rotations)
+        ux, uy = finger_axis(yaw)
+        fx, fy = footprint_centre(hm, prior, (row_f, col_f))
+        seen = (round(fx - x, 6), round(fy - y, 6))  # the footprint's centre from the chosen point [m]
+        offset = seen[0] * ux + seen[1] * uy  # where the part's axis will sit along the fingers
+        if self.centre:  # close on the footprint's centre: off-centre jaws shove the part as they close
+            x, y, offset = fx, fy, 0.0
         width = grasp_at(cell, facts, prims[Action.GRASP].tcp_height, (x, y), tool_down(yaw))
         ok = abs(width - 2 * facts.outer_radius) < GRASP_WIDTH_TOL_M
-        memory.in_hand_offset_m = in_hand_offset(hm, prior, (row, col), yaw)
-        info = {"action": (k, row, col), "jaw_width_m": width, "in_hand_offset_m": memory.in_hand_offset_m}
+        memory.in_hand_offset_m = offset
+        info = {
+            "action": (k, row, col),
+            "jaw_width_m": width,
+            "footprint_offset_m": seen,
+        }
         return SkillResult(ok, cell.time - t0, info)
 
 
@@ -101,19 +120,17 @@ def finger_axis(yaw: float) -> tuple[float, float]:
     return (float(np.sin(yaw)), float(-np.cos(yaw)))
 
 
-def in_hand_offset(hm: Heightmap, prior: NDArray[np.bool_], pixel: tuple[int, int], yaw: float) -> float:
-    """Where the grasped part's axis will sit along the fingers [m], from the grasp's own heightmap: the
-    centre of the part's footprint (the prior's region under the grasp pixel) less the grasp point, along
-    the finger axis (the closing jaws centre the part across them)."""
+def footprint_centre(
+    hm: Heightmap, prior: NDArray[np.bool_], point: tuple[float, float]
+) -> tuple[float, float]:
+    """World (x, y) [m] of the centre of the part footprint (the action prior's connected region) under
+    ``point``, a sub-pixel (row, column) of ``hm``; the point itself where it lies off every footprint."""
     labels, _n = label(prior)
-    region = labels == labels[pixel]
-    if not region[pixel]:
-        return 0.0
-    rows, cols = np.nonzero(region)
-    cx, cy = hm.cell_center(float(rows.mean()), float(cols.mean()))
-    gx, gy = hm.cell_center(*pixel)
-    ux, uy = finger_axis(yaw)
-    return float((cx - gx) * ux + (cy - gy) * uy)
+    pixel = (round(point[0]), round(point[1]))
+    if not prior[pixel]:
+        return hm.cell_center(*point)
+    rows, cols = np.nonzero(labels == labels[pixel])
+    return hm.cell_center(float(rows.mean()), float(cols.mean()))
 
 
 class LearnedPlace:
@@ -209,9 +226,9 @@ class LearnedPlace:
 
     def _choose(
         self, hm: NDArray[np.float32], knowledge: Knowledge, step: AssemblyStep, head: int
-    ) -> tuple[int, int, int]:
+    ) -> tuple[int, float, float]:
         q = self.net(torch.from_numpy(hm), head=head)
-        return best_action(q, self._prior(hm, knowledge, step), DECISION_SMOOTH_PX)
+        return best_point(q, self._prior(hm, knowledge, step), DECISION_SMOOTH_PX)
 
     def _prior(
         self, hm: NDArray[np.floating[Any]], knowledge: Knowledge, step: AssemblyStep
