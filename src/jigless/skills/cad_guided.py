@@ -146,12 +146,13 @@ def place_insert_at(
         cell.move_compliant(
             seat, force=(0.0, 0.0, -SEARCH_PUSH_N), speed_mps=0.03, timeout_s=0.8, stiffness=light
         )
-        searched = cell.tool_pose().position[2] > seat_z + step.joint.depth - SEARCH_ENGAGED_M
-        if searched:
-            _spiral_search(cell, target, down, search_radius_m)
-        here = cell.tool_pose().position
-        if searched:  # straight up from where the search left the part
-            lift_xy = (float(here[0]), float(here[1]))
+        on_face = cell.tool_pose().position[2] > seat_z + step.joint.depth - SEARCH_ENGAGED_M
+        lost = on_face and not _spiral_search(cell, target, down, search_radius_m)
+        # pushed home from where the part went in (the chamfer centres it) or the search found the mate;
+        # from the place itself where the search found nothing (a snap fit's lip at its entry stalls an
+        # aligned part on the face too, and the search only drags it off)
+        here = (target[0], target[1]) if lost else cell.tool_pose().position
+        lift_xy = (float(here[0]), float(here[1]))
         home = Pose.from_arrays((here[0], here[1], seat_z), down)
         res = cell.move_compliant(home, force=push, speed_mps=0.03, timeout_s=2.0)
     else:
@@ -179,8 +180,9 @@ def _force_control_z(cell: Cell) -> tuple[tuple[float, float, float], float]:
     return (k, k, 0.0), k_rot
 
 
-def _spiral_search(cell: Cell, target: tuple[float, float], down: Quat, radius_m: float) -> None:
-    """Slide the stalled part along a spiral about ``target`` pressing down, until it drops."""
+def _spiral_search(cell: Cell, target: tuple[float, float], down: Quat, radius_m: float) -> bool:
+    """Slide the stalled part along a spiral about ``target`` pressing down, until it drops; whether it
+    dropped."""
     z = cell.tool_pose().position[2]
     path = np.asarray(target) + spiral(SEARCH_PITCH_M, radius_m, 0.0003)
     pts = np.column_stack([path, np.full(len(path), z)])
@@ -193,3 +195,4 @@ def _spiral_search(cell: Cell, target: tuple[float, float], down: Quat, radius_m
         timeout_s=0.1,
         guard=lambda _w, x: bool(x[2] < z - SEARCH_DROP_M),
     )
+    return bool(cell.tool_pose().position[2] < z - SEARCH_DROP_M)
