@@ -118,3 +118,32 @@ def test_heightmap_from_the_wrist_camera_sees_a_part_at_its_feeder(plastic):
     x, y = hm.cell_center(rows.mean(), cols.mean())
     truth = world.data.xpos[world.part_body["bottom"]]  # the test may look; the skill may not
     assert abs(x - truth[0]) < 5e-4 and abs(y - truth[1]) < 5e-4
+
+
+def test_places_clear_the_sub_assembly_and_wide_snap_fits_are_pressed(plastic):
+    """Every insertion starts with the part clear of what it goes onto (the spring over a shaft standing out
+    above its seat), and only parts the closed jaws' tips fit on are pressed home."""
+    from jigless.cad.plan import JointType
+    from jigless.planning.tasks import ENTRY_CLEARANCE_M, PRESS_MIN_DIAMETER_M, Action, primitives
+    from jigless.runs.trial import knowledge_for
+    from jigless.sim.config import CellConfig
+    from jigless.sim.world import build_world
+    from jigless.skills.cad_guided import step_geometry
+
+    product, plan = plastic
+    cfg = CellConfig()
+    kn = knowledge_for(product, plan, build_world(product, plan, cfg), cfg)
+    base_z = kn.parts[plan.base].bottom_z
+    for step in plan.steps[1:]:
+        geo = step_geometry(step, kn)
+        prims = {p.action: p for p in primitives(step, *geo)}
+        facts = kn.parts[step.part]
+        lift = prims[Action.PLACE].tcp_height - prims[Action.INSERT].tcp_height
+        below_top = max(kn.parts[s.part].top_z for s in plan.steps[: step.index]) - base_z
+        assert geo[2] + lift >= below_top + ENTRY_CLEARANCE_M - 1e-9  # the part's bottom is clear
+        wide = 2 * facts.outer_radius >= PRESS_MIN_DIAMETER_M
+        assert (Action.PRESS in prims) == (step.joint.type == JointType.SNAP_FIT and wide)
+    spring = next(s for s in plan.steps if s.part == "spring")
+    p = {x.action: x for x in primitives(spring, *step_geometry(spring, kn))}
+    assert p[Action.PLACE].tcp_height - p[Action.INSERT].tcp_height > 0.03  # beyond the old fixed 30 mm
+    assert any(Action.PRESS in {x.action for x in primitives(s, *step_geometry(s, kn))} for s in plan.steps)

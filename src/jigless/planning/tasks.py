@@ -1,5 +1,6 @@
-"""Task planning (seed 000 §III.B): each plan step becomes primitive actions — reach, grasp, place, insert —
-each defined by the gripper's 6-D pose. Poses here are relative to where the skills localise things."""
+"""Task planning (seed 000 §III.B): each plan step becomes primitive actions — reach, grasp, place, insert
+and, for a snap fit, press — each defined by the gripper's 6-D pose. Poses here are relative to where the
+skills localise things."""
 
 from __future__ import annotations
 
@@ -14,7 +15,12 @@ PAD_CLEARANCE_M = 0.005
 MIN_PAD_CONTACT_M = 0.006
 """Least height of pad in contact with a grasped part [m]."""
 APPROACH_M = 0.03
-"""Height above the seated pose at which the place action ends and insertion starts [m]."""
+"""Least height above the seated pose at which the place action ends and insertion starts [m]."""
+PRESS_MIN_DIAMETER_M = 2 * PAD_HALF[1]
+"""A part is pressed with the closed jaws' tips only where its top face is as wide as the pads [m] (a
+thin shaft was not: the tips overhung it, and opening the slipped jaws beside it shoved its base)."""
+ENTRY_CLEARANCE_M = 0.005
+"""At the place pose the part's bottom is at least this far above the sub-assembly's top [m]."""
 LIFT_M = 0.10
 """Height of lifts and transfers above the top of the assembly [m]."""
 SNAP_FORCE_MARGIN = 1.6
@@ -28,6 +34,7 @@ class Action(StrEnum):
     GRASP = "grasp"
     PLACE = "place"
     INSERT = "insert"
+    PRESS = "press"
 
 
 @dataclass(frozen=True)
@@ -67,6 +74,8 @@ def primitives(
     part_top_z: float,
     seat_bottom_z: float,
     obstacle_top_z: float | None = None,
+    assembly_top_z: float | None = None,
+    part_radius: float | None = None,
 ) -> list[Primitive]:
     """The primitive actions of one step; heights are world z of the TCP [m].
 
@@ -74,16 +83,32 @@ def primitives(
         part_bottom_z, part_top_z: the moving part's bottom and top in the product frame [m].
         seat_bottom_z: the world height of the part's bottom when seated [m].
         obstacle_top_z: see :func:`grasp_height`.
+        assembly_top_z: the highest top of the parts placed before (product frame) [m]; the place pose
+            holds the part's bottom :data:`ENTRY_CLEARANCE_M` above it, so that all of the insertion —
+            sliding over a mate that stands out above the part's seat included — is compliant. (A spring
+            placed :data:`APPROACH_M` above its seat already overlapped its shaft by 11 mm, was pushed down
+            it under position control, and tipped the shaft when 0.3 mm off.)
+        part_radius: the part's outer radius [m]; a snap-fit part whose top face the closed jaws' tips fit
+            on (at least :data:`PRESS_MIN_DIAMETER_M` across) is pressed home after its insertion.
     """
     g = grasp_height(part_bottom_z, part_top_z, obstacle_top_z)
     seat = seat_bottom_z + g
+    approach = APPROACH_M
+    if assembly_top_z is not None:
+        approach = max(approach, assembly_top_z - part_bottom_z + ENTRY_CLEARANCE_M)
     j = step.joint
     force = 0.0
     if j.type == JointType.SNAP_FIT:
         force = min(MAX_PUSH_N, SNAP_FORCE_MARGIN * j.required_force)
-    return [
+    prims = [
         Primitive(Action.REACH, 0.0),
         Primitive(Action.GRASP, g),
-        Primitive(Action.PLACE, seat + APPROACH_M),
+        Primitive(Action.PLACE, seat + approach),
         Primitive(Action.INSERT, seat, force),
     ]
+    if j.type == JointType.SNAP_FIT and part_radius is not None and 2 * part_radius >= PRESS_MIN_DIAMETER_M:
+        # released, the closed jaws' tips press the part's top face home: pushed through the grasp, a
+        # stiff snap lets the part slip in the pads instead (a metal top stalled 1–2 mm above its lip)
+        seated_top = seat_bottom_z + (part_top_z - part_bottom_z)
+        prims.append(Primitive(Action.PRESS, seated_top + PAD_HALF[2], force))
+    return prims

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from jigless.cad.plan import AssemblyStep, JointType
-from jigless.planning.tasks import LIFT_M, Action, primitives
+from jigless.planning.tasks import LIFT_M, Action, Primitive, primitives
 from jigless.pose import Pose
 from jigless.sim.cell import Cell, MotionResult, tool_down
 from jigless.skills.base import Knowledge, Memory, PartFacts, SkillResult
@@ -27,13 +27,19 @@ PAD_REACH_M = 0.001
 """Parts below narrower than the moving part by more than this are clear of the finger pads [m]."""
 
 
-def step_geometry(step: AssemblyStep, kn: Knowledge) -> tuple[float, float, float, float | None]:
+def step_geometry(
+    step: AssemblyStep, kn: Knowledge
+) -> tuple[float, float, float, float | None, float | None, float]:
+    """The CAD sizes :func:`primitives` plans ``step`` from: the part's bottom and top, its seated bottom
+    above the table, the top of the parts below as wide as it, the sub-assembly's top and the part's
+    radius [m]."""
     facts = kn.parts[step.part]
     base = kn.parts[kn.plan.base]
     seat_bottom = facts.bottom_z - base.bottom_z
     below = [kn.parts[s.part] for s in kn.plan.steps[: step.index]]
     wide = [p.top_z for p in below if p.outer_radius > facts.outer_radius - PAD_REACH_M]
-    return facts.bottom_z, facts.top_z, seat_bottom, (max(wide) if wide else None)
+    top = max((p.top_z for p in below), default=None)
+    return facts.bottom_z, facts.top_z, seat_bottom, (max(wide) if wide else None), top, facts.outer_radius
 
 
 class CadGrasp:
@@ -160,7 +166,28 @@ def place_insert_at(
     reached = abs(cell.tool_pose().position[2] - seat_z) < INSERT_TOL_M
     cell.release()
     cell.set_payload(0.0)
+    if Action.PRESS in prims:
+        reached, res = _press(cell, lift_xy, down, prims[Action.PRESS])
     cell.move_linear(Pose.from_arrays((lift_xy[0], lift_xy[1], lift_z + LIFT_M), down), speed_mps=0.25)
+    return reached, res
+
+
+PRESS_CLEARANCE_M = 0.008
+"""The closed jaws start their press this far above the seated part's top face [m]."""
+
+
+def _press(cell: Cell, xy: tuple[float, float], down: Quat, press: Primitive) -> tuple[bool, MotionResult]:
+    """Open jaws up clear of the part, close them, press the part's top face home with their tips, lift
+    them off it and open them. Returns (the tips reached the seated part's face, the press's motion)."""
+    above = Pose.from_arrays((xy[0], xy[1], press.tcp_height + PRESS_CLEARANCE_M), down)
+    cell.move_linear(above, speed_mps=0.05)
+    cell.grip()
+    home = Pose.from_arrays((xy[0], xy[1], press.tcp_height), down)
+    res = cell.move_compliant(home, force=(0.0, 0.0, -press.force_n), speed_mps=0.03, timeout_s=1.0)
+    end = cell.tool_pose().position
+    reached = abs(end[2] - press.tcp_height) < INSERT_TOL_M
+    cell.move_linear(Pose.from_arrays((end[0], end[1], end[2] + PRESS_CLEARANCE_M), down), speed_mps=0.05)
+    cell.release()  # clear of the part: jaws opened on its face dragged it, and its mates, up a little
     return reached, res
 
 
