@@ -177,17 +177,16 @@ PRESS_CLEARANCE_M = 0.008
 
 
 def _press(cell: Cell, xy: tuple[float, float], down: Quat, press: Primitive) -> tuple[bool, MotionResult]:
-    """Open jaws up clear of the part, close them, press the part's top face home with their tips, lift
-    them off it and open them. Returns (the tips reached the seated part's face, the press's motion)."""
+    """Open jaws up clear of the part, close them, press the part's top face home with their tips and open
+    them. Returns (the tips reached the seated part's face, the press's motion). (Lifting the closed tips
+    off before opening did worse: 46 against 48 of 50 metal tops seated.)"""
     above = Pose.from_arrays((xy[0], xy[1], press.tcp_height + PRESS_CLEARANCE_M), down)
     cell.move_linear(above, speed_mps=0.05)
     cell.grip()
     home = Pose.from_arrays((xy[0], xy[1], press.tcp_height), down)
     res = cell.move_compliant(home, force=(0.0, 0.0, -press.force_n), speed_mps=0.03, timeout_s=1.0)
-    end = cell.tool_pose().position
-    reached = abs(end[2] - press.tcp_height) < INSERT_TOL_M
-    cell.move_linear(Pose.from_arrays((end[0], end[1], end[2] + PRESS_CLEARANCE_M), down), speed_mps=0.05)
-    cell.release()  # clear of the part: jaws opened on its face dragged it, and its mates, up a little
+    reached = abs(cell.tool_pose().position[2] - press.tcp_height) < INSERT_TOL_M
+    cell.release()
     return reached, res
 
 
