@@ -1,6 +1,6 @@
 """`jigless bench inference`: the time of one grasp or place decision — the deep-Q network over 16 rotations
-of a 224×224 heightmap plus the argmax of equation (4) — and of one STN estimate, on one pinned core with
-one torch thread (the issue's budget: ≤ 20 ms a decision)."""
+of a 224×224 heightmap plus the (blurred, sub-pixel) argmax of equation (4) — and of one STN estimate, on
+one pinned core with one torch thread (the issue's budget: ≤ 20 ms a decision)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from jigless.learning.heightmap_dqn import (
     HeightmapQNet,
     QNetConfig,
     action_prior,
-    best_action,
+    best_point,
 )
 from jigless.learning.stn import SpatialTransformer, STNConfig
 
@@ -47,7 +47,7 @@ def inference(repeats: int = 30, pixels: int = 224, rotations: int = 16) -> dict
 
         def decide() -> None:
             with torch.no_grad():
-                best_action(net(x), prior, DECISION_SMOOTH_PX)  # as the learned skills decide
+                best_point(net(x), prior, DECISION_SMOOTH_PX)  # as the learned skills decide
 
         stn = SpatialTransformer(STNConfig(image_px=pixels)).eval()
         img = torch.from_numpy(hm)[None, None]

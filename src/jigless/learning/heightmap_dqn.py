@@ -211,10 +211,13 @@ def best_point(
     most of a snap fit's ±0.7 mm capture, and the rest of the error then pushed the product aside."""
     if smooth_px <= 0:
         raise ValueError(f"best_point needs a blur (smooth_px > 0), got {smooth_px}")
-    k, i, j = best_action(q, prior, smooth_px)
     qa = q.detach().cpu().numpy() if isinstance(q, torch.Tensor) else np.asarray(q)
+    if prior is not None and not prior.any():
+        raise ValueError("the action prior excludes every pixel (an empty heightmap)")
     m = gaussian_filter(qa.max(axis=0).astype(np.float64), smooth_px)
-    return k, i + _vertex(m[:, j], i), j + _vertex(m[i, :], j)
+    allowed = m if prior is None else np.where(prior, m, -np.inf)
+    i, j = (int(v) for v in np.unravel_index(int(np.argmax(allowed)), m.shape))
+    return int(np.argmax(qa[:, i, j])), i + _vertex(m[:, j], i), j + _vertex(m[i, :], j)
 
 
 def _vertex(line: NDArray[np.float64], i: int) -> float:
