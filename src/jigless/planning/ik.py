@@ -17,6 +17,11 @@ ORIENTATION_TOL_RAD = 1e-4
 MAX_ITERS = 300
 STEP_DT = 0.05
 """Integration step of the differential IK [s] (a pseudo-time)."""
+STALL_TOL_M = 5e-4
+STALL_TOL_RAD = 0.009
+"""A solve that stalls within these of its target [m], [rad] is taken (seen: 0.22 mm off, next to a joint
+limit, over the last feeder slot — the trial ended in an IKError)."""
+
 POSTURE_COST = 1e-3
 """Weight of the pull towards the seed configuration (keeps solutions on the seed's branch)."""
 
@@ -92,11 +97,6 @@ class ArmIK:
             f"(residual {np.linalg.norm(err[:3]) * 1e3:.2f} mm, {np.degrees(np.linalg.norm(err[3:])):.2f}°)"
         )
 
-
-STALL_TOL_M = 5e-4
-STALL_TOL_RAD = 0.009
-"""A solve that stalls within these of its target [m], [rad] is taken (seen: 0.22 mm off, next to a joint
-limit, over the last feeder slot — the trial ended in an IKError)."""
 
 HOMOTOPY_STEPS = 6
 """Intermediate targets of a far IK solve."""

@@ -212,7 +212,7 @@ def _spiral_search(cell: Cell, target: tuple[float, float], down: Quat, radius_m
     z = cell.tool_pose().position[2]
     path = np.asarray(target) + spiral(SEARCH_PITCH_M, radius_m, 0.0003)
     pts = np.column_stack([path, np.full(len(path), z)])
-    cell.move_compliant(
+    r = cell.move_compliant(
         Pose.from_arrays(pts[-1], down),
         path=pts,
         force=(0.0, 0.0, -SEARCH_PUSH_N),
@@ -221,4 +221,4 @@ def _spiral_search(cell: Cell, target: tuple[float, float], down: Quat, radius_m
         timeout_s=0.1,
         guard=lambda _w, x: bool(x[2] < z - SEARCH_DROP_M),
     )
-    return bool(cell.tool_pose().position[2] < z - SEARCH_DROP_M)
+    return r.stopped  # the guard: it dropped

@@ -100,7 +100,7 @@ class LearnedGrasp:
         yaw = jaw_yaw(k, self.env.rotations)
         ux, uy = finger_axis(yaw)
         fx, fy = footprint_centre(hm, prior, (row_f, col_f))
-        seen = (round(fx - x, 6), round(fy - y, 6))  # the footprint's centre from the chosen point [m]
+        seen = (fx - x, fy - y)  # the footprint's centre from the chosen point [m]
         offset = seen[0] * ux + seen[1] * uy  # where the part's axis will sit along the fingers
         if self.centre:  # close on the footprint's centre: off-centre jaws shove the part as they close
             x, y, offset = fx, fy, 0.0
@@ -110,7 +110,7 @@ class LearnedGrasp:
         info = {
             "action": (k, row, col),
             "jaw_width_m": width,
-            "footprint_offset_m": seen,
+            "footprint_offset_m": (round(seen[0], 6), round(seen[1], 6)),
         }
         return SkillResult(ok, cell.time - t0, info)
 
