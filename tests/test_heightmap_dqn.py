@@ -93,6 +93,14 @@ def test_the_action_prior_never_selects_an_empty_pixel():
         assert h[i, j] > 0
     with pytest.raises(ValueError):
         best_action(np.zeros((16, 8, 8)), np.zeros((8, 8), bool))
+    # the deployed decision (the greedy tests take it too) stays on the part as well, and is best_point's
+    for _ in range(5):
+        h, _c = _scene(rng)
+        k, i, j = learner.decide(h)
+        assert h[round(i), round(j)] > 0
+        with torch.no_grad():
+            q = learner.net(torch.from_numpy(h))
+        assert (k, i, j) == best_point(q, action_prior(h))
 
 
 def test_rewards_follow_equations_1_and_2():

@@ -102,8 +102,8 @@ class GraspEnv:
         """What this episode is about (for the log)."""
         return self.part
 
-    def step(self, action: tuple[int, int, int]) -> float:
-        """Grasp at the action's pixel and rotation; equation (1)'s reward."""
+    def step(self, action: tuple[int, float, float]) -> float:
+        """Grasp at the action (rotation, row, column; a fractional pixel allowed); eq. (1)'s reward."""
         from jigless.learning.heightmap_dqn import grasp_reward
 
         assert self.hm is not None, "reset() first"

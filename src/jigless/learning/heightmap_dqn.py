@@ -309,6 +309,20 @@ class Learner:
             return best_action(q.numpy() - self.failures[head][None], prior)
         return best_action(q, prior)
 
+    def decide(
+        self, heightmap: NDArray[np.floating[Any]], prior: NDArray[np.bool_] | None = None, head: int = 0
+    ) -> tuple[int, float, float]:
+        """The deployed decision for task ``head``: :func:`best_point` (blurred, sub-pixel) within the prior
+        (equation (3)'s unless one is given; none if the learner does not use one) — what the learned skills
+        take, so that a greedy test measures the policy they run."""
+        if prior is None and self.use_prior:
+            prior = action_prior(heightmap)
+        elif not self.use_prior:
+            prior = None
+        with torch.no_grad():
+            q = self.net(torch.from_numpy(np.ascontiguousarray(heightmap, dtype=np.float32)), head=head)
+        return best_point(q, prior)
+
     def remember(
         self, heightmap: NDArray[np.floating[Any]], action: tuple[int, int, int], r: float, head: int = 0
     ) -> None:

@@ -198,8 +198,9 @@ class PlaceEnv:
         """What this episode is about (for the log): the moving part."""
         return self.plan.steps[self.k].part
 
-    def step(self, action: tuple[int, int, int]) -> float:
-        """Place and insert at the action's pixel and rotation; equation (2)'s reward."""
+    def step(self, action: tuple[int, float, float]) -> float:
+        """Place and insert at the action (rotation, row, column; a fractional pixel allowed);
+        equation (2)'s reward."""
         from jigless.learning.heightmap_dqn import place_reward
 
         assert self.hm is not None, "reset() first"

@@ -194,9 +194,9 @@ def train_q(
         meta["view_offsets_m"] = _view_offsets(env)
     learner.save(out_dir / f"{run.kind}.pt", meta)
     rewards = []
-    for k in range(run.eval_episodes):  # greedy, on episodes the training never drew
+    for k in range(run.eval_episodes):  # the skills' decision, on episodes the training never drew
         hm = env.reset(np.random.default_rng([run.seed, 10**6 + k]))
-        rewards.append(env.step(learner.act(hm.data, greedy=True, prior=env.prior(hm), head=env.head())))
+        rewards.append(env.step(learner.decide(hm.data, prior=env.prior(hm), head=env.head())))
     metrics = {
         "episodes": run.episodes,
         "train_s": train_s,
