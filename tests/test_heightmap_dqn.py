@@ -149,15 +149,34 @@ def test_save_and_load_round_trip(tmp_path):
     assert net.cfg.rotations == 8
 
 
-def test_the_separable_bicubic_upsampling_is_torchs_bicubic():
+@pytest.mark.parametrize("mode", ["bicubic", "bilinear"])
+def test_the_separable_upsampling_is_torchs(mode):
     import torch.nn.functional as F
 
-    from jigless.learning.heightmap_dqn import _bicubic_matrix
+    from jigless.learning.heightmap_dqn import _interp_matrix
 
     q = torch.rand(3, 14, 20)
-    up = _bicubic_matrix(14, 56).T @ q @ _bicubic_matrix(20, 80)
-    ref = F.interpolate(q[:, None], size=(56, 80), mode="bicubic", align_corners=False)[:, 0]
+    up = _interp_matrix(14, 56, mode).T @ q @ _interp_matrix(20, 80, mode)
+    ref = F.interpolate(q[:, None], size=(56, 80), mode=mode, align_corners=False)[:, 0]
     torch.testing.assert_close(up, ref, atol=1e-5, rtol=0)
+
+
+def test_the_fast_decoder_computes_the_networks_reference_form():
+    """The forward pass's matrix-product decoder is the network the weights were trained as: F.interpolate,
+    a sum, a ReLU and the 1×1 head conv."""
+    import torch.nn.functional as F
+
+    net = HeightmapQNet(QNetConfig(rotations=4, heads=2))
+    h, _c = _scene(np.random.default_rng(3))
+    x = torch.from_numpy(h).reshape(1, 1, *h.shape)
+    fwd, back = net._rot_grids(h.shape[0] // 2, h.shape[1] // 2, 1), net._rot_grids(*h.shape, -1)
+    with torch.no_grad():
+        f4 = net.stem(F.grid_sample(x.expand(4, 1, *h.shape), fwd, align_corners=False) * 50.0)
+        up = F.interpolate(net.lateral16(net.trunk(f4)), size=f4.shape[-2:], mode="bilinear")
+        q = net.heads[1](F.relu(up + net.lateral4(f4)))
+        q = F.interpolate(q, size=h.shape, mode="bicubic", align_corners=False)
+        ref = F.grid_sample(q, back, align_corners=False)[:, 0]
+        torch.testing.assert_close(net(torch.from_numpy(h), head=1), ref, atol=1e-5, rtol=0)
 
 
 def test_a_blurred_decision_takes_the_middle_of_a_plateau_not_its_edge():

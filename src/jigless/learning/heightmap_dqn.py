@@ -79,10 +79,11 @@ def rotation_grid(angle: float, size: tuple[int, int], batch: int = 1) -> torch.
     return F.affine_grid(theta, [batch, 1, size[0], size[1]], align_corners=False)
 
 
-def _bicubic_matrix(n_in: int, n_out: int) -> torch.Tensor:
-    """(n_in, n_out): row i is where input sample i goes under bicubic upsampling along one axis."""
+def _interp_matrix(n_in: int, n_out: int, mode: str = "bicubic") -> torch.Tensor:
+    """(n_in, n_out): row i is where input sample i goes when F.interpolate resamples one axis in ``mode``
+    ("bicubic" or "bilinear") — the separable resampling as two matrix products, exactly torch's."""
     eye = torch.eye(n_in).reshape(n_in, 1, n_in, 1)
-    return F.interpolate(eye, size=(n_out, 1), mode="bicubic", align_corners=False)[:, 0, :, 0]
+    return F.interpolate(eye, size=(n_out, 1), mode=mode, align_corners=False)[:, 0, :, 0]
 
 
 @dataclass(frozen=True)
@@ -124,17 +125,20 @@ class HeightmapQNet(nn.Module):
             assert isinstance(h, nn.Conv2d) and h.bias is not None
             nn.init.constant_(h.bias, self.cfg.init_q)
         self._grids: dict[tuple[int, int, int], torch.Tensor] = {}
-        self._ups: dict[tuple[int, int, int, int], tuple[torch.Tensor, torch.Tensor]] = {}
+        self._ups: dict[tuple[int, int, int, int, str], tuple[torch.Tensor, torch.Tensor]] = {}
 
     def angles(self) -> list[float]:
         r = self.cfg.rotations
         return [2 * math.pi * k / r for k in range(r)]
 
-    def _upsampling(self, h0: int, w0: int, h: int, w: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """Matrices (h0×h, w0×w) of bicubic upsampling along each axis (exactly F.interpolate's)."""
-        key = (h0, w0, h, w)
+    def _upsampling(
+        self, h0: int, w0: int, h: int, w: int, mode: str = "bicubic"
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Matrices (h×h0, w0×w) of upsampling in ``mode`` along each axis: ``mh @ x @ mw`` is exactly
+        F.interpolate's (h, w) map of an (h0, w0) one."""
+        key = (h0, w0, h, w, mode)
         if key not in self._ups:
-            self._ups[key] = (_bicubic_matrix(h0, h), _bicubic_matrix(w0, w))
+            self._ups[key] = (_interp_matrix(h0, h, mode).T.contiguous(), _interp_matrix(w0, w, mode))
         return self._ups[key]
 
     def _rot_grids(self, h: int, w: int, sign: int) -> torch.Tensor:
@@ -158,11 +162,15 @@ class HeightmapQNet(nn.Module):
         z = F.grid_sample(x.expand(len(fwd), 1, h, w), fwd, align_corners=False) * 50.0  # cm → order one
         f4 = self.stem(z)
         f16 = self.trunk(f4)
-        up = F.interpolate(self.lateral16(f16), size=f4.shape[-2:], mode="bilinear", align_corners=False)
-        q = self.heads[head](F.relu(up + self.lateral4(f4)))
-        mh, mw = self._upsampling(q.shape[-2], q.shape[-1], h, w)
-        q = (mh.T @ q[:, 0] @ mw)[:, None]  # bicubic, separable: ≈ 6× faster than F.interpolate here
-        q = F.grid_sample(q, back, align_corners=False)
+        # the decoder as matrix products and in-place sums (equal to F.interpolate and the 1×1 head conv to
+        # float rounding; 2 ms less of a 16-rotation decision): the bilinear lift of the coarse lateral,
+        mh, mw = self._upsampling(f16.shape[-2], f16.shape[-1], f4.shape[-2], f4.shape[-1], "bilinear")
+        feat = self.lateral4(f4).add_(mh @ self.lateral16(f16) @ mw).relu_()
+        hd = self.heads[head]
+        assert isinstance(hd, nn.Conv2d) and hd.bias is not None
+        q = torch.einsum("c,rchw->rhw", hd.weight[0, :, 0, 0], feat) + hd.bias  # the 1×1 head
+        mh, mw = self._upsampling(q.shape[-2], q.shape[-1], h, w)  # bicubic to full size: 6× F.interpolate
+        q = F.grid_sample((mh @ q @ mw)[:, None], back, align_corners=False)
         return q[:, 0]
 
 
