@@ -162,8 +162,8 @@ class HeightmapQNet(nn.Module):
         z = F.grid_sample(x.expand(len(fwd), 1, h, w), fwd, align_corners=False) * 50.0  # cm → order one
         f4 = self.stem(z)
         f16 = self.trunk(f4)
-        # the decoder as matrix products and in-place sums (equal to F.interpolate and the 1×1 head conv to
-        # float rounding; 2 ms less of a 16-rotation decision): the bilinear lift of the coarse lateral,
+        # the decoder as matrix products and in-place sums: equal to F.interpolate (bilinear), the sum, the
+        # ReLU and the 1×1 head conv to float rounding, and 2 ms less of a 16-rotation decision
         mh, mw = self._upsampling(f16.shape[-2], f16.shape[-1], f4.shape[-2], f4.shape[-1], "bilinear")
         feat = self.lateral4(f4).add_(mh @ self.lateral16(f16) @ mw).relu_()
         hd = self.heads[head]
@@ -299,10 +299,7 @@ class Learner:
     ) -> tuple[int, int, int]:
         """An action (rotation, row, column) for task ``head``: random (within the prior, if used) with
         probability ε. The prior is equation (3)'s unless one is given (e.g. a CAD-informed one)."""
-        if prior is None and self.use_prior:
-            prior = action_prior(heightmap)
-        elif not self.use_prior:
-            prior = None
+        prior = self._prior(heightmap, prior)
         h, w = heightmap.shape
         r = self.net.cfg.rotations
         if not greedy and self.rng.uniform() < self.epsilon():
@@ -311,8 +308,7 @@ class Learner:
                 flat = int(self.rng.choice(cells))
                 return int(self.rng.integers(r)), flat // w, flat % w
             return int(self.rng.integers(r)), int(self.rng.integers(h)), int(self.rng.integers(w))
-        with torch.no_grad():
-            q = self.net(torch.from_numpy(np.ascontiguousarray(heightmap, dtype=np.float32)), head=head)
+        q = self._q(heightmap, head)
         if not greedy and head in self.failures:
             return best_action(q.numpy() - self.failures[head][None], prior)
         return best_action(q, prior)
@@ -323,13 +319,20 @@ class Learner:
         """The deployed decision for task ``head``: :func:`best_point` (blurred, sub-pixel) within the prior
         (equation (3)'s unless one is given; none if the learner does not use one) — what the learned skills
         take, so that a greedy test measures the policy they run."""
-        if prior is None and self.use_prior:
-            prior = action_prior(heightmap)
-        elif not self.use_prior:
-            prior = None
+        return best_point(self._q(heightmap, head), self._prior(heightmap, prior))
+
+    def _prior(
+        self, heightmap: NDArray[np.floating[Any]], prior: NDArray[np.bool_] | None
+    ) -> NDArray[np.bool_] | None:
+        """The prior a decision is taken within: ``prior``, else equation (3)'s; none without priors."""
+        if not self.use_prior:
+            return None
+        return action_prior(heightmap) if prior is None else prior
+
+    def _q(self, heightmap: NDArray[np.floating[Any]], head: int) -> torch.Tensor:
+        """The (R, H, W) Q-maps of task ``head``, without gradients."""
         with torch.no_grad():
-            q = self.net(torch.from_numpy(np.ascontiguousarray(heightmap, dtype=np.float32)), head=head)
-        return best_point(q, prior)
+            return self.net(torch.from_numpy(np.ascontiguousarray(heightmap, dtype=np.float32)), head=head)
 
     def remember(
         self, heightmap: NDArray[np.floating[Any]], action: tuple[int, int, int], r: float, head: int = 0
