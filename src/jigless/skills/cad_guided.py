@@ -125,6 +125,7 @@ def place_insert_at(
     target: tuple[float, float],
     down: Quat,
     search_radius_m: float = 0.0,
+    search_xy: tuple[float, float] | None = None,
 ) -> tuple[bool, MotionResult]:
     """The place-and-insert motion of ``step`` at TCP ``target`` (x, y) [m]: above, down to the CAD place
     height, then straight down for the base, compliant (with the CAD push) for the others; release, lift
@@ -133,7 +134,9 @@ def place_insert_at(
     With ``search_radius_m`` > 0 the part first touches down lightly; one that stalls on the face (not yet
     engaged in its mate) is slid along a spiral (seed 003's Archimedean spiral, :data:`SEARCH_PITCH_M`
     between turns, up to ``search_radius_m`` [m]) pressing lightly under force control along z until it
-    drops, and is then pushed home with the CAD force: a place up to that far off still seats."""
+    drops, and is then pushed home with the CAD force: a place up to that far off still seats. The spiral
+    runs about ``search_xy`` (TCP x, y [m]) where given — a second opinion on where the mate is, e.g. the
+    centre of the mating face seen in the heightmap — else about ``target``."""
     prims = {p.action: p for p in primitives(step, *step_geometry(step, kn))}
     lift_z = max(f.top_z for f in kn.parts.values()) - kn.parts[kn.plan.base].bottom_z
     place_z = prims[Action.PLACE].tcp_height
@@ -153,7 +156,7 @@ def place_insert_at(
             seat, force=(0.0, 0.0, -SEARCH_PUSH_N), speed_mps=0.03, timeout_s=0.8, stiffness=light
         )
         on_face = cell.tool_pose().position[2] > seat_z + step.joint.depth - SEARCH_ENGAGED_M
-        lost = on_face and not _spiral_search(cell, target, down, search_radius_m)
+        lost = on_face and not _spiral_search(cell, search_xy or target, down, search_radius_m)
         # pushed home from where the part went in (the chamfer centres it) or the search found the mate;
         # from the place itself where the search found nothing (a snap fit's lip at its entry stalls an
         # aligned part on the face too, and the search only drags it off)

@@ -121,14 +121,20 @@ def finger_axis(yaw: float) -> tuple[float, float]:
 
 
 def footprint_centre(
-    hm: Heightmap, prior: NDArray[np.bool_], point: tuple[float, float]
+    hm: Heightmap, prior: NDArray[np.bool_], point: tuple[float, float], snap: bool = False
 ) -> tuple[float, float]:
-    """World (x, y) [m] of the centre of the part footprint (the action prior's connected region) under
-    ``point``, a sub-pixel (row, column) of ``hm``; the point itself where it lies off every footprint."""
+    """World (x, y) [m] of the centre of the footprint (the action prior's connected region) under
+    ``point``, a sub-pixel (row, column) of ``hm``. Off every footprint: the point itself, or with ``snap``
+    the centre of the footprint of the prior's pixel nearest to it (a sub-pixel point refined off the
+    chosen pixel may round onto the pixel just outside its region)."""
     labels, _n = label(prior)
     pixel = (round(point[0]), round(point[1]))
     if not prior[pixel]:
-        return hm.cell_center(*point)
+        if not snap or not prior.any():
+            return hm.cell_center(*point)
+        rows, cols = np.nonzero(prior)
+        k = int(np.argmin((rows - point[0]) ** 2 + (cols - point[1]) ** 2))
+        pixel = (int(rows[k]), int(cols[k]))
     rows, cols = np.nonzero(labels == labels[pixel])
     return hm.cell_center(float(rows.mean()), float(cols.mean()))
 
@@ -151,7 +157,13 @@ class LearnedPlace:
     on it and equation (7) moves the pose. Without the STN the model chooses on the one raw view. The pose
     is corrected for where the grasp left the part along the fingers (``Memory.in_hand_offset_m``).
     ``search_radius_m``: a part that stalls on the face is slid along a spiral of this radius
-    (:func:`place_insert_at`) before the push (0: the paper's straight top-down insertion)."""
+    (:func:`place_insert_at`) before the push (0: the paper's straight top-down insertion). The spiral is
+    centred on the centre of the mating face the model chose (the connected region of the CAD prior under
+    its point, as the grasp closes on the centre of the footprint it chose): the model's point itself is
+    up to ≈ 0.5 mm off the face's centre (biased, as a binary reward does not ask for the centre), and a
+    spiral about it, its path lagging ≈ 1 mm behind the reference under the friction of the light push,
+    found a shaft stalled 1.15 mm off its bore in none of 4 bench trials; about the face's centre it found
+    all 4. The model's point still sets the touch-down, and the push where the search finds nothing."""
 
     name = "learned_place"
 
@@ -188,6 +200,7 @@ class LearnedPlace:
                 "train it on a plan with as many steps (`jigless train place`)"
             )
         centre = knowledge.assembly_area
+        search: tuple[float, float] | None = None  # where a stalled part's search is centred
         with torch.no_grad():
             for look in range(self.looks - 1 if self.stn is not None else 0):
                 # equation (7) on the view: look again over where the STN puts the target
@@ -203,7 +216,7 @@ class LearnedPlace:
                 x_img = torch.from_numpy(hm.data)[None, None]
                 theta = self.stn.theta(x_img)
                 aligned = warp(x_img, theta)[0, 0].numpy()
-                k, row, col = self._choose(aligned, knowledge, step, head)
+                k, row, col, _ = self._choose(aligned, knowledge, step, head)
                 x0, y0 = hm.cell_center(row, col)
                 x, y, phi = compensate(
                     (x0, y0, 2 * np.pi * k / self.env.rotations),
@@ -212,23 +225,39 @@ class LearnedPlace:
                     self.env.pixels,
                 )
             else:  # the last view is centred like the references (or there is no STN): choose on it
-                k, row, col = self._choose(hm.data, knowledge, step, head)
+                k, row, col, search = self._choose(hm.data, knowledge, step, head, hm)
                 x, y = hm.cell_center(row, col)
                 phi = 2 * np.pi * k / self.env.rotations
         yaw = half_turn(phi)
         ux, uy = finger_axis(yaw)  # the TCP goes where the held part's axis should, less its offset
         x, y = x - memory.in_hand_offset_m * ux, y - memory.in_hand_offset_m * uy
         info["place_xy"] = (round(x, 6), round(y, 6))
+        if search is not None:
+            search = (search[0] - memory.in_hand_offset_m * ux, search[1] - memory.in_hand_offset_m * uy)
+            info["search_xy"] = (round(search[0], 6), round(search[1], 6))
         info["place_yaw_rad"] = round(float(yaw), 5)
         down = tool_down(yaw)
-        reached, _res = place_insert_at(cell, step, knowledge, (x, y), down, self.search_radius_m)
+        reached, _res = place_insert_at(cell, step, knowledge, (x, y), down, self.search_radius_m, search)
         return SkillResult(reached, cell.time - t0, info)
 
     def _choose(
-        self, hm: NDArray[np.float32], knowledge: Knowledge, step: AssemblyStep, head: int
-    ) -> tuple[int, float, float]:
-        q = self.net(torch.from_numpy(hm), head=head)
-        return best_point(q, self._prior(hm, knowledge, step), DECISION_SMOOTH_PX)
+        self,
+        data: NDArray[np.float32],
+        knowledge: Knowledge,
+        step: AssemblyStep,
+        head: int,
+        view: Heightmap | None = None,
+    ) -> tuple[int, float, float, tuple[float, float] | None]:
+        """The model's (rotation, sub-pixel row, column) on the heightmap ``data`` and, given the ``view`` it
+        is the data of, the world (x, y) [m] of the centre of the prior's region under that point (the mating
+        face the model chose; None without a view or a prior)."""
+        q = self.net(torch.from_numpy(data), head=head)
+        prior = self._prior(data, knowledge, step)
+        k, row, col = best_point(q, prior, DECISION_SMOOTH_PX)
+        face = None
+        if view is not None and prior is not None:
+            face = footprint_centre(view, prior, (row, col), snap=True)
+        return k, row, col, face
 
     def _prior(
         self, hm: NDArray[np.floating[Any]], knowledge: Knowledge, step: AssemblyStep
