@@ -87,3 +87,32 @@ def test_the_learned_grasp_closes_on_the_chosen_parts_footprint_centre():
     cx, cy = footprint_centre(hm, prior, (23.4, 37.2))  # the network's point, off the part's centre
     assert np.allclose((cx, cy), hm.cell_center(20, 40), atol=1e-9)
     assert np.allclose(footprint_centre(hm, prior, (2.0, 2.0)), hm.cell_center(2.0, 2.0))  # off every part
+    # a sub-pixel point just off the chosen region (its edge pixel refined outwards) snaps to that region,
+    # not to the other part nor to itself
+    edge = (20.0, 48.6)  # rounds to column 49, one past the region's last pixel (48)
+    assert not prior[round(edge[0]), round(edge[1])]
+    assert np.allclose(footprint_centre(hm, prior, edge, snap=True), hm.cell_center(20, 40), atol=1e-9)
+    assert np.allclose(footprint_centre(hm, prior, edge), hm.cell_center(*edge))
+
+
+def test_the_learned_place_centres_its_search_on_the_mating_face_it_chose():
+    import torch
+
+    from jigless.learning.heightmap_dqn import HeightmapQNet, QNetConfig, action_prior, best_point
+    from jigless.sim.heightmap import Heightmap
+    from jigless.skills.learned import DECISION_SMOOTH_PX, LearnedPlace
+
+    torch.manual_seed(0)
+    net = HeightmapQNet(QNetConfig(rotations=4, heads=2))
+    place = LearnedPlace(net, None, prior="eq3")
+    yy, xx = np.mgrid[:64, :64]
+    data = np.zeros((64, 64), np.float32)
+    data[(yy - 30) ** 2 + (xx - 25) ** 2 <= 49] = 0.05  # the target's face, centred at (row 30, col 25)
+    view = Heightmap(data, (0.4, 0.05), 0.0007)
+    with torch.no_grad():
+        k, row, col, face = place._choose(data, None, None, 1, view)  # type: ignore[arg-type]
+        expected = best_point(net(torch.from_numpy(data), head=1), action_prior(data), DECISION_SMOOTH_PX)
+        _, _, _, none = place._choose(data, None, None, 1)  # type: ignore[arg-type]
+    assert (k, row, col) == expected  # the model's own decision is kept for the touch-down
+    assert face is not None and np.allclose(face, view.cell_center(30, 25), atol=1e-9)
+    assert none is None  # no view, no world position
