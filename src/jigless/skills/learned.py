@@ -230,10 +230,11 @@ class LearnedPlace:
                 phi = 2 * np.pi * k / self.env.rotations
         yaw = half_turn(phi)
         ux, uy = finger_axis(yaw)  # the TCP goes where the held part's axis should, less its offset
-        x, y = x - memory.in_hand_offset_m * ux, y - memory.in_hand_offset_m * uy
+        dx, dy = memory.in_hand_offset_m * ux, memory.in_hand_offset_m * uy
+        x, y = x - dx, y - dy
         info["place_xy"] = (round(x, 6), round(y, 6))
         if search is not None:
-            search = (search[0] - memory.in_hand_offset_m * ux, search[1] - memory.in_hand_offset_m * uy)
+            search = (search[0] - dx, search[1] - dy)
             info["search_xy"] = (round(search[0], 6), round(search[1], 6))
         info["place_yaw_rad"] = round(float(yaw), 5)
         down = tool_down(yaw)
