@@ -47,5 +47,12 @@ def test_bench_seed000_quick_writes_the_summary_keys_and_figures(tmp_path):
     for f in ("completion.png", "figure8/figure8.png", "shipped_learning_curves.png", "trials.jsonl"):
         assert (tmp_path / f).exists(), f
     lines = (tmp_path / "trials.jsonl").read_text().splitlines()
-    assert len(lines) == 2 * 2 * 3  # trials × products × skill sets, the same seeds in every set
-    assert "Table I" in r.stdout and "Table II" in r.stdout
+    assert len(lines) == 2 * 2 * 5  # trials × products × skill sets, the same seeds in every set
+    assert "Table I" in r.stdout and "Table II" in r.stdout and "Ablation" in r.stdout
+    assert set(s["completion_rate_displaced"]) == {
+        "learned",
+        "learned-no-stn",
+        "learned-no-search",
+        "learned-no-stn-no-search",
+        "baseline",
+    }

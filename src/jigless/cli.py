@@ -497,7 +497,14 @@ def bench_seed000(
     quick: Annotated[bool, typer.Option(help="A reduced run of the same protocol, for tests.")] = False,
 ) -> None:
     """Seed 000 §IV: Table I (STN), Table II (learned skills on both products), ablations, Figure 8."""
-    from jigless.bench.seed000 import FIGURE8_SETTINGS, PAPER, PRODUCTS, SKILL_SETS, seed000_bench
+    from jigless.bench.seed000 import (
+        FIGURE8_SETTINGS,
+        PAPER,
+        PRODUCTS,
+        SKILL_SETS,
+        TABLE2_SETS,
+        seed000_bench,
+    )
 
     stn_test = 5000
     if quick:
@@ -529,7 +536,7 @@ def bench_seed000(
     def cells(section: str, key: str | None) -> list[str]:
         row = []
         for p in PRODUCTS:
-            vals = [tab[s][p][section] if key is None else tab[s][p][section][key] for s in SKILL_SETS]
+            vals = [tab[s][p][section] if key is None else tab[s][p][section][key] for s in TABLE2_SETS]
             row.append(" | ".join("-" if v is None else f"{100 * v:.0f}" for v in vals))
         return row
 
@@ -541,6 +548,19 @@ def bench_seed000(
     t2.add_row("Completion", "all trials", *cells("completion_rate", None))
     t2.add_row("", "target displaced", *cells("completion_rate_displaced", None))
     out.print(t2)
+    t3 = Table(title="Ablation: completion [%] on the same seeded trials (all | target displaced)")
+    t3.add_column("skill set")
+    for p in PRODUCTS:
+        t3.add_column(p, justify="right")
+    for s in SKILL_SETS:
+        t3.add_row(
+            s,
+            *(
+                f"{_pct(tab[s][p]['completion_rate'])} | {_pct(tab[s][p]['completion_rate_displaced'])}"
+                for p in PRODUCTS
+            ),
+        )
+    out.print(t3)
     for name, f in summary["figure8"].items():
         out.print(
             f"Figure 8 run {name}: {f['episodes']} episodes in {f['train_s']:.0f} s; success "

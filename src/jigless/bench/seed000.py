@@ -6,7 +6,8 @@
    once placed — displaced by up to 5 cm in 80 % of the trials, with the learned skills (grasp, place, STN
    compensation), models trained on the plastic product only. Grasp success per part, place & insert success
    per joint, completion.
-3. Ablations on the same seeded trials: the learned skills without the STN, and the CAD-guided baseline.
+3. Ablations on the same seeded trials: the learned skills without the STN; both with the paper's straight
+   insertion instead of the stall search (what each of the two buys); the CAD-guided baseline.
 4. Figure 8: three real place-training runs — with the action prior, without it, and with the target
    displaced at random ("random setting") — and their success-rate curves; plus the learning curves of the
    shipped grasp and place models.
@@ -38,7 +39,9 @@ PAPER = {
     "stn_rmse_dy_px": 0.606,
 }
 PRODUCTS = ("stack4-plastic", "stack4-metal")
-SKILL_SETS = ("learned", "learned-no-stn", "baseline")
+SKILL_SETS = ("learned", "learned-no-stn", "learned-no-search", "learned-no-stn-no-search", "baseline")
+TABLE2_SETS = ("learned", "learned-no-stn", "baseline")
+"""The skill sets in Table II's cells; every set is in the completion ablation."""
 FIGURE8_SETTINGS = ("prior", "no-prior", "random-target", "cad-prior", "cad-prior-random-target")
 """The paper's three settings (equation (3)'s prior, none, the target displaced at random), and the same
 with the CAD-informed prior the shipped model is trained with."""
@@ -197,9 +200,9 @@ def seed000_bench(
         per[skills] = {p: _campaign(p, skills, trials, seed, workers, record, tick(skills)) for p in PRODUCTS}
     table2 = {s: {p: _table2(per[s][p], p) for p in PRODUCTS} for s in SKILL_SETS}
 
-    def pooled(skills: str) -> float:
-        rs = [r for p in PRODUCTS for r in per[skills][p]]
-        return sum(r.completed for r in rs) / len(rs)
+    def pooled(skills: str, displaced: bool = False) -> float:
+        rs = [r for p in PRODUCTS for r in per[skills][p] if not displaced or r.displacement_m != (0.0, 0.0)]
+        return sum(r.completed for r in rs) / len(rs) if rs else 0.0
 
     fig8 = (
         figure8(out / "figure8", figure8_episodes, seed, workers, tick("figure8")) if figure8_episodes else {}
@@ -216,6 +219,9 @@ def seed000_bench(
         "completion_rate_no_stn": pooled("learned-no-stn"),
         "completion_rate_baseline": pooled("baseline"),
         "completion_rate_learned": pooled("learned"),
+        "completion_rate_no_search": pooled("learned-no-search"),
+        "completion_rate_no_stn_no_search": pooled("learned-no-stn-no-search"),
+        "completion_rate_displaced": {s: pooled(s, displaced=True) for s in SKILL_SETS},
         "stn_rmse_scale": table1["scale"],
         "stn_rmse_dx_px": table1["dx_px"],
         "stn_rmse_dy_px": table1["dy_px"],

@@ -25,6 +25,7 @@ from jigless.sim.config import CellConfig
 from jigless.sim.controllers import Admittance, CartesianImpedance, JointMode
 from jigless.sim.ft import Payload, WristFT
 from jigless.sim.gripper import TCP_OFFSET_M
+from jigless.sim.robots.ur5e import HOME_Q
 from jigless.sim.sensors import DepthImage, Wrench
 from jigless.sim.world import World, robot_spec
 
@@ -256,10 +257,17 @@ class Cell:
 
         Raises:
             PlanningError: no collision-free path exists.
+            IKError: ``pose`` is unreachable from the current posture and from the home posture.
         """
         t0 = self.time
         q0 = self._d.qpos[self._q].copy()
-        q1 = self.ik(pose, q0)
+        try:
+            q1 = self.ik(pose, q0)
+        except IKError:
+            # a far target from a stretched posture can stall the solve on a joint limit; the home
+            # posture's branch reaches the whole work area (seen: over the farthest feeder slot after a
+            # place at a displaced base)
+            q1 = self.ik(pose, np.asarray(HOME_Q, dtype=float))
         way = transfer_path(self._checker, q0, q1, self._q_low, self._q_high)
         vmax = speed or self.cfg.control.max_joint_speed
         self._joint_mode.engage()

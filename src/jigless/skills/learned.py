@@ -273,8 +273,11 @@ class LearnedPlace:
         return action_prior(hm)
 
 
-def learned_skills(use_stn: bool = True) -> tuple[LearnedGrasp, LearnedPlace]:
-    """The learned skill pair from the weight files (see :func:`weights_file`)."""
+def learned_skills(
+    use_stn: bool = True, search_radius_m: float = PLACE_SEARCH_M
+) -> tuple[LearnedGrasp, LearnedPlace]:
+    """The learned skill pair from the weight files (see :func:`weights_file`); ``search_radius_m``: the
+    place's stall search [m] (0: the paper's straight insertion)."""
     grasp = Learner.load_net(weights_file("grasp.pt"))
     place_file = weights_file("place.pt")
     place = Learner.load_net(place_file)
@@ -282,4 +285,6 @@ def learned_skills(use_stn: bool = True) -> tuple[LearnedGrasp, LearnedPlace]:
     prior = str(meta.get("prior", "eq3"))
     offsets = {int(k): (float(v[0]), float(v[1])) for k, v in meta.get("view_offsets_m", {}).items()}
     stn = load_stn(weights_file("stn.pt")) if use_stn else None
-    return LearnedGrasp(grasp), LearnedPlace(place, stn, prior=prior, view_offsets_m=offsets)
+    return LearnedGrasp(grasp), LearnedPlace(
+        place, stn, prior=prior, search_radius_m=search_radius_m, view_offsets_m=offsets
+    )
