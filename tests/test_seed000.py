@@ -44,7 +44,16 @@ def test_bench_seed000_quick_writes_the_summary_keys_and_figures(tmp_path):
     for k in ("stn_rmse_scale", "stn_rmse_dx_px", "stn_rmse_dy_px"):
         assert 0.0 < s[k] < 5.0, k
     assert set(s["figure8"]) >= {"prior", "no-prior", "random-target"}  # the paper's three settings
-    for f in ("completion.png", "figure8/figure8.png", "shipped_learning_curves.png", "trials.jsonl"):
+    for k in ("learned", "learned-no-stn", "baseline"):  # every completed place reported where it aimed
+        aim = s["table2"][k]["stack4-metal"]["aim_error_mm"]
+        assert aim["places"] >= 3 and 0.0 <= aim["median"] <= aim["p95"] <= aim["max"] < 10.0, (k, aim)
+    for f in (
+        "aim_error.png",
+        "completion.png",
+        "figure8/figure8.png",
+        "shipped_learning_curves.png",
+        "trials.jsonl",
+    ):
         assert (tmp_path / f).exists(), f
     lines = (tmp_path / "trials.jsonl").read_text().splitlines()
     assert len(lines) == 2 * 2 * 5  # trials × products × skill sets, the same seeds in every set

@@ -116,7 +116,7 @@ def analyze(
         out.print(f"[bold red]no assembly plan[/]: {reason}")
         return
     s = Table(title="assembly sequence")
-    for c in ("step", "part", "joint", "mates with", "clearance [mm]", "depth [mm]", "force [N]"):
+    for c in ("step", "part", "joint", "mates with", "clearance \\[mm]", "depth \\[mm]", "force \\[N]"):
         s.add_column(c)
     for st in plan.steps:
         j = st.joint
@@ -295,8 +295,8 @@ def train_stn_cmd(
     t.add_column("parameter")
     t.add_column("RMSE", justify="right")
     t.add_row("scaling", f"{metrics['scale']:.4f}")
-    t.add_row("Δx [px]", f"{metrics['dx_px']:.3f}")
-    t.add_row("Δy [px]", f"{metrics['dy_px']:.3f}")
+    t.add_row("Δx \\[px]", f"{metrics['dx_px']:.3f}")
+    t.add_row("Δy \\[px]", f"{metrics['dy_px']:.3f}")
     out.print(t)
     out.print(f"{metrics['steps']} steps, {time.perf_counter() - t0:.0f} s; weights in {out_dir / 'stn.pt'}")
 
@@ -517,7 +517,7 @@ def bench_seed000(
             out_dir, trials, seed, workers, stn_test, figure8_episodes, progress=lambda _w: bar.advance(task)
         )
     t1 = Table(title=f"Table I: STN on {summary['stn_test_size']} test images (paper in brackets)")
-    for c in ("", "scaling", "Δx [px]", "Δy [px]"):
+    for c in ("", "scaling", "Δx \\[px]", "Δy \\[px]"):
         t1.add_column(c, justify="right")
     t1.add_row(
         "RMSE",
@@ -561,6 +561,17 @@ def bench_seed000(
             ),
         )
     out.print(t3)
+    t4 = Table(title="Aim error of the places \\[mm] before any search: median | 95th percentile")
+    t4.add_column("skill set")
+    for p in PRODUCTS:
+        t4.add_column(p, justify="right")
+    for s in TABLE2_SETS:
+        row = []
+        for p in PRODUCTS:
+            a = tab[s][p]["aim_error_mm"]
+            row.append("-" if a["median"] is None else f"{a['median']:.2f} | {a['p95']:.2f}")
+        t4.add_row(s, *row)
+    out.print(t4)
     for name, f in summary["figure8"].items():
         out.print(
             f"Figure 8 run {name}: {f['episodes']} episodes in {f['train_s']:.0f} s; success "

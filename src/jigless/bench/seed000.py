@@ -154,7 +154,31 @@ def _table2(results: list[TrialResult], product: str) -> dict[str, Any]:
     moved = [r for r in results if r.displacement_m != (0.0, 0.0)]
     s["completion_rate_displaced"] = sum(r.completed for r in moved) / len(moved) if moved else None
     s["displaced_trials"] = len(moved)
+    s["aim_error_mm"] = aim_stats(results)
     return s
+
+
+def aim_errors(results: list[TrialResult]) -> list[tuple[float, float]]:
+    """(target displacement [m], aim error [m]) of every place that reported an aim (non-base steps)."""
+    return [
+        (float(np.hypot(*r.displacement_m)), o.aim_error_m)
+        for r in results
+        for o in r.steps
+        if o.aim_error_m is not None
+    ]
+
+
+def aim_stats(results: list[TrialResult]) -> dict[str, float | int | None]:
+    """Median, 95th percentile and largest aim error [mm] over the places of ``results`` (None: no aims)."""
+    e = np.array([a for _d, a in aim_errors(results)]) * 1e3
+    if not len(e):
+        return {"places": 0, "median": None, "p95": None, "max": None}
+    return {
+        "places": len(e),
+        "median": float(np.median(e)),
+        "p95": float(np.percentile(e, 95)),
+        "max": float(e.max()),
+    }
 
 
 def shipped_training(weights: Path) -> dict[str, Any]:
@@ -211,6 +235,7 @@ def seed000_bench(
         {k: weights / f"{k}.episodes.csv" for k in ("grasp", "place")}, out / "shipped_learning_curves.png"
     )
     plot_completion(table2, out / "completion.png")
+    plot_aim_errors({k: [r for p in PRODUCTS for r in per[k][p]] for k in TABLE2_SETS}, out / "aim_error.png")
     summary = {
         "trials_per_product": trials,
         "seed": seed,
@@ -237,6 +262,28 @@ def seed000_bench(
     }
     write_json(out / "summary.json", summary)
     return summary
+
+
+def plot_aim_errors(results: dict[str, list[TrialResult]], path: Path) -> None:
+    """Aim error of each place [mm] over the target's displacement [cm], one series per skill set: what the
+    STN's compensation buys before any search corrects the aim."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for name, rs in results.items():
+        pts = np.array(aim_errors(rs))
+        if len(pts):
+            ax.scatter(pts[:, 0] * 100, pts[:, 1] * 1e3, s=9, alpha=0.6, label=name)
+    ax.set_xlabel("target displacement [cm]")
+    ax.set_ylabel("aim error of the place [mm]")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def plot_completion(table2: dict[str, dict[str, dict[str, Any]]], path: Path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
@@ -18,7 +19,7 @@ from jigless.errors import JiglessError
 from jigless.sim.cell import Cell
 from jigless.sim.collision import turned_model
 from jigless.sim.config import CellConfig
-from jigless.sim.evaluation import assembled, grasp_success, place_success, step_error
+from jigless.sim.evaluation import assembled, grasp_success, place_success, seat_xy, step_error
 from jigless.sim.randomize import displace_part, draw_displacement, jitter_feeders
 from jigless.sim.world import World, build_world
 from jigless.skills.base import Knowledge, Memory, PartFacts
@@ -52,6 +53,10 @@ class StepOutcome:
     error_z_m: float
     tilt_deg: float
     duration_s: float
+    aim_error_m: float | None = None
+    """Horizontal distance [m] from where the place skill aimed the part (its ``aim_xy``, before any
+    search) to where the part belongs as the base stood when the place began; None for the base, for a
+    place not run, and for a skill that reports no aim."""
 
 
 @dataclass(frozen=True)
@@ -117,7 +122,12 @@ def run_trial(config: TrialConfig, seed: int, index: int = 0) -> TrialResult:
             t0 = cell.time
             g = grasp.run(cell, step, knowledge, memory)
             g_ok = grasp_success(world, step.part, rest_z)
+            seat = seat_xy(world, plan, step, cfg.assembly_area)  # evaluator input, before the place
             p = place.run(cell, step, knowledge, memory) if g.success_claimed else None
+            aim = p.info.get("aim_xy") if p is not None else None
+            aim_err = None
+            if isinstance(aim, tuple) and step.joint.type != JointType.BASE:
+                aim_err = round(math.hypot(aim[0] - seat[0], aim[1] - seat[1]), 7)
             p_ok = p is not None and place_success(world, plan, step, cfg.assembly_area)
             exy, ez, tilt = step_error(world, plan, step, cfg.assembly_area)
             outcomes.append(
@@ -133,6 +143,7 @@ def run_trial(config: TrialConfig, seed: int, index: int = 0) -> TrialResult:
                     ez,
                     tilt,
                     cell.time - t0,
+                    aim_err,
                 )
             )
             if not p_ok:

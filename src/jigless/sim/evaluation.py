@@ -56,6 +56,17 @@ def step_error(
     return (float(math.hypot(*(rel[:2] - off[:2]))), float(abs(rel[2] - off[2])), _tilt_deg(world, step.part))
 
 
+def seat_xy(
+    world: World, plan: AssemblyPlan, step: AssemblyStep, area: tuple[float, float]
+) -> tuple[float, float]:
+    """World (x, y) [m] where the step's part belongs as the base stands now — the reference of
+    :func:`step_error` —; the assembly area's centre for the base itself."""
+    if step.joint.type == JointType.BASE:
+        return area
+    b = _pos(world, plan.base)
+    return float(b[0] + step.offset_from_base[0]), float(b[1] + step.offset_from_base[1])
+
+
 def place_success(world: World, plan: AssemblyPlan, step: AssemblyStep, area: tuple[float, float]) -> bool:
     exy, ez, tilt = step_error(world, plan, step, area)
     if step.joint.type == JointType.BASE:

@@ -60,7 +60,10 @@ class Memory:
 
 @dataclass(frozen=True)
 class SkillResult:
-    """success_claimed: the skill's own verdict (the evaluator decides the truth); duration_s: simulated."""
+    """success_claimed: the skill's own verdict (the evaluator decides the truth); duration_s: simulated;
+    info: what the skill saw and chose, for the record. A place skill reports ``info["aim_xy"]``, the world
+    (x, y) [m] where it aims the held part's axis before any search: trials measure it against the truth
+    (``StepOutcome.aim_error_m``)."""
 
     success_claimed: bool
     duration_s: float

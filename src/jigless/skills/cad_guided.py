@@ -90,6 +90,7 @@ class CadPlaceInsert:
             off = (facts.axis_xy[0] - recv.axis_xy[0], facts.axis_xy[1] - recv.axis_xy[1])
             target = (found[0] + off[0], found[1] + off[1])
             info["located_xy"] = found
+            info["aim_xy"] = (round(target[0], 6), round(target[1], 6))  # where the part's axis is to go
         reached, res = place_insert_at(cell, step, knowledge, target, down)
         if j.type == JointType.BASE:
             memory.base_xy = target

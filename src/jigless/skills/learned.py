@@ -228,6 +228,7 @@ class LearnedPlace:
                 k, row, col, search = self._choose(hm.data, knowledge, step, head, hm)
                 x, y = hm.cell_center(row, col)
                 phi = 2 * np.pi * k / self.env.rotations
+        info["aim_xy"] = (round(x, 6), round(y, 6))  # where the part's axis is to go
         yaw = half_turn(phi)
         ux, uy = finger_axis(yaw)  # the TCP goes where the held part's axis should, less its offset
         dx, dy = memory.in_hand_offset_m * ux, memory.in_hand_offset_m * uy
