@@ -44,6 +44,11 @@ def test_bench_seed000_quick_writes_the_summary_keys_and_figures(tmp_path):
     for k in ("stn_rmse_scale", "stn_rmse_dx_px", "stn_rmse_dy_px"):
         assert 0.0 < s[k] < 5.0, k
     assert set(s["figure8"]) >= {"prior", "no-prior", "random-target"}  # the paper's three settings
+    for setting, f in s["figure8"].items():  # several seeds per setting; the curve is their mean
+        assert [r["seed"] for r in f["runs"]] == [0, 1], setting
+        first = [r["success_first_half"] for r in f["runs"]]
+        assert f["success_first_half"] == pytest.approx(sum(first) / len(first)), setting
+        assert (tmp_path / "figure8" / setting / "seed1" / "episodes.csv").exists(), setting
     for k in ("learned", "learned-no-stn", "baseline"):  # every completed place reported where it aimed
         aim = s["table2"][k]["stack4-metal"]["aim_error_mm"]
         assert aim["places"] >= 3 and 0.0 <= aim["median"] <= aim["p95"] <= aim["max"] < 10.0, (k, aim)

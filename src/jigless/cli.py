@@ -7,6 +7,7 @@ import logging
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, NoReturn
 
@@ -494,6 +495,9 @@ def bench_seed000(
     figure8_episodes: Annotated[
         int, typer.Option(min=0, help="Episodes of each Figure 8 place-training run (0: skip).")
     ] = 250,
+    figure8_seeds: Annotated[
+        int, typer.Option(min=1, help="Figure 8 place-training runs per setting (seeds SEED, SEED+1, …).")
+    ] = 3,
     quick: Annotated[bool, typer.Option(help="A reduced run of the same protocol, for tests.")] = False,
 ) -> None:
     """Seed 000 §IV: Table I (STN), Table II (learned skills on both products), ablations, Figure 8."""
@@ -508,13 +512,20 @@ def bench_seed000(
 
     stn_test = 5000
     if quick:
-        trials, figure8_episodes, stn_test = 2, 4, 200
+        trials, figure8_episodes, figure8_seeds, stn_test = 2, 4, 2, 200
     t0 = time.perf_counter()
     with _bar("seed000") as bar:
-        n_fig8 = len(FIGURE8_SETTINGS) if figure8_episodes else 0
+        n_fig8 = len(FIGURE8_SETTINGS) * figure8_seeds if figure8_episodes else 0
         task = bar.add_task("trials", total=1 + trials * len(PRODUCTS) * len(SKILL_SETS) + n_fig8)
         summary = seed000_bench(
-            out_dir, trials, seed, workers, stn_test, figure8_episodes, progress=lambda _w: bar.advance(task)
+            out_dir,
+            trials,
+            seed,
+            workers,
+            stn_test,
+            figure8_episodes,
+            progress=lambda _w: bar.advance(task),
+            figure8_seeds=figure8_seeds,
         )
     t1 = Table(title=f"Table I: STN on {summary['stn_test_size']} test images (paper in brackets)")
     for c in ("", "scaling", "Δx \\[px]", "Δy \\[px]"):
@@ -548,34 +559,27 @@ def bench_seed000(
     t2.add_row("Completion", "all trials", *cells("completion_rate", None))
     t2.add_row("", "target displaced", *cells("completion_rate_displaced", None))
     out.print(t2)
-    t3 = Table(title="Ablation: completion [%] on the same seeded trials (all | target displaced)")
-    t3.add_column("skill set")
-    for p in PRODUCTS:
-        t3.add_column(p, justify="right")
-    for s in SKILL_SETS:
-        t3.add_row(
-            s,
-            *(
-                f"{_pct(tab[s][p]['completion_rate'])} | {_pct(tab[s][p]['completion_rate_displaced'])}"
-                for p in PRODUCTS
-            ),
-        )
-    out.print(t3)
-    t4 = Table(title="Aim error of the places \\[mm] before any search: median | 95th percentile")
-    t4.add_column("skill set")
-    for p in PRODUCTS:
-        t4.add_column(p, justify="right")
-    for s in TABLE2_SETS:
-        row = []
-        for p in PRODUCTS:
-            a = tab[s][p]["aim_error_mm"]
-            row.append("-" if a["median"] is None else f"{a['median']:.2f} | {a['p95']:.2f}")
-        t4.add_row(s, *row)
-    out.print(t4)
+
+    def completion(s: str, p: str) -> str:
+        return f"{_pct(tab[s][p]['completion_rate'])} | {_pct(tab[s][p]['completion_rate_displaced'])}"
+
+    def aim(s: str, p: str) -> str:
+        a = tab[s][p]["aim_error_mm"]
+        return "-" if a["median"] is None else f"{a['median']:.2f} | {a['p95']:.2f}"
+
+    title = "Ablation: completion [%] on the same seeded trials (all | target displaced)"
+    out.print(_per_set_table(title, SKILL_SETS, PRODUCTS, completion))
+    title = "Aim error of the places \\[mm] before any search: median | 95th percentile"
+    out.print(_per_set_table(title, TABLE2_SETS, PRODUCTS, aim))
     for name, f in summary["figure8"].items():
+        runs = ", ".join(
+            f"{_pct(r['success_first_half'])} → {_pct(r['success_last_half'])}" for r in f["runs"]
+        )
+        half = f["episodes_to_half_success"]
         out.print(
-            f"Figure 8 run {name}: {f['episodes']} episodes in {f['train_s']:.0f} s; success "
-            f"{_pct(f['success_first_half'])} (first half) → {_pct(f['success_last_half'])} (second half)"
+            f"Figure 8 {name}: {f['seeds']} runs × {f['episodes']} episodes, {f['train_s']:.0f} s training; "
+            f"mean success {_pct(f['success_first_half'])} (first half) → {_pct(f['success_last_half'])} "
+            f"(second half), 50 % {'never' if half is None else f'at episode {half}'}; per seed {runs}"
         )
     for kind, m in summary["shipped_training"].items():
         out.print(
@@ -583,6 +587,19 @@ def bench_seed000(
             f"greedy test success {_pct(m['eval_success_rate'])}"
         )
     out.print(f"{time.perf_counter() - t0:.0f} s; results in {out_dir}")
+
+
+def _per_set_table(
+    title: str, sets: tuple[str, ...], products: tuple[str, ...], cell: Callable[[str, str], str]
+) -> Table:
+    """A row per skill set, a column per product, ``cell(set, product)`` in each."""
+    t = Table(title=title)
+    t.add_column("skill set")
+    for p in products:
+        t.add_column(p, justify="right")
+    for s in sets:
+        t.add_row(s, *(cell(s, p) for p in products))
+    return t
 
 
 def _pct(v: float | None) -> str:

@@ -8,9 +8,9 @@
    per joint, completion.
 3. Ablations on the same seeded trials: the learned skills without the STN; both with the paper's straight
    insertion instead of the stall search (what each of the two buys); the CAD-guided baseline.
-4. Figure 8: three real place-training runs — with the action prior, without it, and with the target
-   displaced at random ("random setting") — and their success-rate curves; plus the learning curves of the
-   shipped grasp and place models.
+4. Figure 8: real place-training runs, three seeds per setting — with the action prior, without it, and
+   with the target displaced at random ("random setting"), and the same with the CAD prior — and their
+   mean success-rate curves; plus the learning curves of the shipped grasp and place models.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -78,31 +78,58 @@ def _figure8_run(args: tuple[str, int, int, str]) -> dict[str, Any]:
 
 
 def figure8(
-    out: Path, episodes: int, seed: int = 0, workers: int = 2, tick: Callable[[], None] | None = None
+    out: Path,
+    episodes: int,
+    seed: int = 0,
+    workers: int = 2,
+    tick: Callable[[], None] | None = None,
+    seeds: int = 3,
 ) -> dict[str, Any]:
-    """Three place-training runs into ``out/<setting>/``; the success-rate curves in ``out/figure8.png``."""
+    """Place-training runs, ``seeds`` per setting (seeds ``seed`` …), into ``out/<setting>/seed<k>/``;
+    per setting the success statistics of the seeds' mean curve and of each run; the curves in
+    ``out/figure8.png``. One run per setting is an anecdote: on seeds 0, 1 and 2 equation (3)'s prior went
+    32 → 34 %, 0 → 0 % and 21 → 31 % (first → second half) and no prior 10 → 46 %, 0 → 0 % and 0 → 2 %."""
     from jigless.runs.campaign import map_trials
 
-    jobs = [(s, episodes, seed, str(out / s)) for s in FIGURE8_SETTINGS]
-    res = {}
-    for s, m in zip(FIGURE8_SETTINGS, map_trials(_figure8_run, jobs, workers), strict=True):
-        res[s] = {
-            "train_s": m["train_s"],
-            "episodes": m["episodes"],
-            **_curve_stats(out / s / "episodes.csv"),
-        }
+    if seeds < 1:
+        raise ValueError(f"figure 8 needs at least one seed per setting, got {seeds}")
+    runs = [(st, seed + k) for st in FIGURE8_SETTINGS for k in range(seeds)]
+    jobs = [(st, episodes, sd, str(out / st / f"seed{sd}")) for st, sd in runs]
+    done: dict[str, list[dict[str, Any]]] = {st: [] for st in FIGURE8_SETTINGS}
+    for (st, sd), m in zip(runs, map_trials(_figure8_run, jobs, workers), strict=True):
+        log = out / st / f"seed{sd}" / "episodes.csv"
+        done[st].append({"seed": sd, "train_s": m["train_s"], **_curve_stats(episode_rewards(log) > 0)})
         if tick:
             tick()
-    plot_success_curves({s: out / s / "episodes.csv" for s in FIGURE8_SETTINGS}, out / "figure8.png")
+    res = {}
+    logs = {
+        st: [out / st / f"seed{seed + k}" / "episodes.csv" for k in range(seeds)] for st in FIGURE8_SETTINGS
+    }
+    for st in FIGURE8_SETTINGS:
+        res[st] = {
+            "episodes": episodes,
+            "seeds": seeds,
+            "train_s": float(sum(r["train_s"] for r in done[st])),
+            **_curve_stats(_mean_success(logs[st])),
+            "runs": done[st],
+        }
+    plot_success_curves(logs, out / "figure8.png")
     return res
 
 
-def _curve_stats(log: Path) -> dict[str, Any]:
-    """Success rate over the first and the last half of a training log, and the episode at which the
-    moving success rate (window 50) first reached 0.5 (None: never)."""
-    r = episode_rewards(log) > 0
+def _mean_success(logs: list[Path]) -> np.ndarray:
+    """The success (reward > 0) of each episode averaged over the runs' logs (cut to the shortest)."""
+    runs = [episode_rewards(log) > 0 for log in logs]
+    n = min(len(r) for r in runs)
+    return np.mean([r[:n] for r in runs], axis=0)
+
+
+def _curve_stats(success: np.ndarray) -> dict[str, Any]:
+    """Success rate over the first and the last half of a success series (one run's 0/1 or several runs'
+    mean), and the episode at which its moving mean (window 50) first reached 0.5 (None: never)."""
+    r = np.asarray(success, dtype=float)
     n = len(r)
-    x, mov = moving_mean(r.astype(float), 50)
+    x, mov = moving_mean(r, 50)
     hit = np.flatnonzero(mov >= 0.5)
     return {
         "success_first_half": float(r[: n // 2].mean()) if n >= 2 else None,
@@ -111,25 +138,33 @@ def _curve_stats(log: Path) -> dict[str, Any]:
     }
 
 
-def plot_success_curves(logs: dict[str, Path], path: Path, window: int = 50) -> None:
-    """Success rate (moving mean of ``window`` episodes) over training, one line per log."""
+def plot_success_curves(logs: Mapping[str, Path | list[Path]], path: Path, window: int = 50) -> None:
+    """Success rate (moving mean of ``window`` episodes) over training, one line per entry: the mean over
+    its runs where it has several (each run drawn faintly in the same colour)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
-    for name, log in logs.items():
-        if not log.exists():
+    for name, entry in logs.items():
+        runs = [p for p in ([entry] if isinstance(entry, Path) else entry) if p.exists()]
+        if not runs:
             continue
-        x, y = moving_mean((episode_rewards(log) > 0).astype(float), window)
-        if len(x):
-            ax.plot(x + 1, y, label=name)
+        x, y = moving_mean(_mean_success(runs), window)
+        if not len(x):
+            continue
+        label = name if len(runs) == 1 else f"{name} (mean of {len(runs)} seeds)"
+        (line,) = ax.plot(x + 1, y, label=label, lw=2 if len(runs) > 1 else 1.5)
+        if len(runs) > 1:
+            for run in runs:
+                xr, yr = moving_mean((episode_rewards(run) > 0).astype(float), window)
+                ax.plot(xr + 1, yr, color=line.get_color(), lw=0.7, alpha=0.35)
     ax.set_xlabel("training episode")
     ax.set_ylabel(f"success rate (moving mean of {window})")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -202,6 +237,7 @@ def seed000_bench(
     stn_test_size: int = 5000,
     figure8_episodes: int = 250,
     progress: Callable[[str], None] | None = None,
+    figure8_seeds: int = 3,
 ) -> dict[str, Any]:
     """Run the protocol into ``out``; returns (and writes as ``summary.json``) its figures."""
     from jigless.skills.learned import weights_file
@@ -229,7 +265,9 @@ def seed000_bench(
         return sum(r.completed for r in rs) / len(rs) if rs else 0.0
 
     fig8 = (
-        figure8(out / "figure8", figure8_episodes, seed, workers, tick("figure8")) if figure8_episodes else {}
+        figure8(out / "figure8", figure8_episodes, seed, workers, tick("figure8"), figure8_seeds)
+        if figure8_episodes
+        else {}
     )
     plot_success_curves(
         {k: weights / f"{k}.episodes.csv" for k in ("grasp", "place")}, out / "shipped_learning_curves.png"
