@@ -95,16 +95,14 @@ def figure8(
         raise ValueError(f"figure 8 needs at least one seed per setting, got {seeds}")
     runs = [(st, seed + k) for st in FIGURE8_SETTINGS for k in range(seeds)]
     jobs = [(st, episodes, sd, str(out / st / f"seed{sd}")) for st, sd in runs]
+    logs: dict[str, list[Path]] = {st: [] for st in FIGURE8_SETTINGS}
     done: dict[str, list[dict[str, Any]]] = {st: [] for st in FIGURE8_SETTINGS}
-    for (st, sd), m in zip(runs, map_trials(_figure8_run, jobs, workers), strict=True):
-        log = out / st / f"seed{sd}" / "episodes.csv"
-        done[st].append({"seed": sd, "train_s": m["train_s"], **_curve_stats(episode_rewards(log) > 0)})
+    for (st, sd), job, m in zip(runs, jobs, map_trials(_figure8_run, jobs, workers), strict=True):
+        logs[st].append(Path(job[3]) / "episodes.csv")
+        done[st].append({"seed": sd, "train_s": m["train_s"], **_curve_stats(_mean_success(logs[st][-1:]))})
         if tick:
             tick()
     res = {}
-    logs = {
-        st: [out / st / f"seed{seed + k}" / "episodes.csv" for k in range(seeds)] for st in FIGURE8_SETTINGS
-    }
     for st in FIGURE8_SETTINGS:
         res[st] = {
             "episodes": episodes,
@@ -158,7 +156,7 @@ def plot_success_curves(logs: Mapping[str, Path | list[Path]], path: Path, windo
         (line,) = ax.plot(x + 1, y, label=label, lw=2 if len(runs) > 1 else 1.5)
         if len(runs) > 1:
             for run in runs:
-                xr, yr = moving_mean((episode_rewards(run) > 0).astype(float), window)
+                xr, yr = moving_mean(_mean_success([run]), window)
                 ax.plot(xr + 1, yr, color=line.get_color(), lw=0.7, alpha=0.35)
     ax.set_xlabel("training episode")
     ax.set_ylabel(f"success rate (moving mean of {window})")
@@ -186,11 +184,21 @@ def _table2(results: list[TrialResult], product: str) -> dict[str, Any]:
     _product, plan = load(str(sample_path(product)))
     joints = [(s.part, s.joint.receiving) for s in plan.steps]
     s = summarize(results, [st.part for st in plan.steps], joints)
-    moved = [r for r in results if r.displacement_m != (0.0, 0.0)]
-    s["completion_rate_displaced"] = sum(r.completed for r in moved) / len(moved) if moved else None
-    s["displaced_trials"] = len(moved)
+    s["completion_rate_displaced"] = completion_rate(results, displaced=True)
+    s["displaced_trials"] = sum(_displaced(r) for r in results)
     s["aim_error_mm"] = aim_stats(results)
     return s
+
+
+def _displaced(r: TrialResult) -> bool:
+    return r.displacement_m != (0.0, 0.0)
+
+
+def completion_rate(results: list[TrialResult], displaced: bool = False) -> float | None:
+    """Share of ``results`` (with ``displaced``, of those whose target was displaced) that completed;
+    None where there are none."""
+    rs = [r for r in results if _displaced(r)] if displaced else results
+    return sum(r.completed for r in rs) / len(rs) if rs else None
 
 
 def aim_errors(results: list[TrialResult]) -> list[tuple[float, float]]:
@@ -261,8 +269,7 @@ def seed000_bench(
     table2 = {s: {p: _table2(per[s][p], p) for p in PRODUCTS} for s in SKILL_SETS}
 
     def pooled(skills: str, displaced: bool = False) -> float:
-        rs = [r for p in PRODUCTS for r in per[skills][p] if not displaced or r.displacement_m != (0.0, 0.0)]
-        return sum(r.completed for r in rs) / len(rs) if rs else 0.0
+        return completion_rate([r for p in PRODUCTS for r in per[skills][p]], displaced) or 0.0
 
     fig8 = (
         figure8(out / "figure8", figure8_episodes, seed, workers, tick("figure8"), figure8_seeds)

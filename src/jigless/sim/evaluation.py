@@ -43,28 +43,28 @@ def grasp_success(world: World, part: str, rest_z: float) -> bool:
     return bool(centred and p[2] > rest_z + GRASP_LIFT_M)
 
 
+def seat_xy(
+    world: World, plan: AssemblyPlan, step: AssemblyStep, area: tuple[float, float]
+) -> tuple[float, float]:
+    """World (x, y) [m] where the step's part belongs as the base stands now (its CAD offset from the
+    base); the assembly area's centre for the base itself. The reference of :func:`step_error`."""
+    if step.joint.type == JointType.BASE:
+        return area
+    b = _pos(world, plan.base)
+    return float(b[0] + step.offset_from_base[0]), float(b[1] + step.offset_from_base[1])
+
+
 def step_error(
     world: World, plan: AssemblyPlan, step: AssemblyStep, area: tuple[float, float]
 ) -> tuple[float, float, float]:
     """(horizontal [m], vertical [m], tilt [deg]) error of the step's part against its CAD pose."""
     p = _pos(world, step.part)
+    sx, sy = seat_xy(world, plan, step, area)
+    exy = math.hypot(p[0] - sx, p[1] - sy)
     if step.joint.type == JointType.BASE:
-        return math.hypot(p[0] - area[0], p[1] - area[1]), 0.0, _tilt_deg(world, step.part)
-    b = _pos(world, plan.base)
-    rel = p - b
-    off = np.asarray(step.offset_from_base)
-    return (float(math.hypot(*(rel[:2] - off[:2]))), float(abs(rel[2] - off[2])), _tilt_deg(world, step.part))
-
-
-def seat_xy(
-    world: World, plan: AssemblyPlan, step: AssemblyStep, area: tuple[float, float]
-) -> tuple[float, float]:
-    """World (x, y) [m] where the step's part belongs as the base stands now — the reference of
-    :func:`step_error` —; the assembly area's centre for the base itself."""
-    if step.joint.type == JointType.BASE:
-        return area
-    b = _pos(world, plan.base)
-    return float(b[0] + step.offset_from_base[0]), float(b[1] + step.offset_from_base[1])
+        return exy, 0.0, _tilt_deg(world, step.part)
+    ez = abs(p[2] - _pos(world, plan.base)[2] - step.offset_from_base[2])
+    return exy, float(ez), _tilt_deg(world, step.part)
 
 
 def place_success(world: World, plan: AssemblyPlan, step: AssemblyStep, area: tuple[float, float]) -> bool:
