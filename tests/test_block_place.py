@@ -98,6 +98,20 @@ def test_oracle_wall_a_servo_on_the_observation_places_seeing_and_fails_blind(
     assert min(blind) > 0.02, blind
 
 
+def test_the_servo_leaves_the_first_block_where_it_lies(structures: list) -> None:  # type: ignore[type-arg]
+    env = BlockPlaceEnv(structures, BlockPlaceConfig())
+    moved = []
+    for i in range(6, 12):
+        servo = Servo()
+        obs, _ = env.reset(seed=i, options={"structure": i})
+        for _ in range(env.cfg.steps):
+            obs, _, term, trunc, info = env.step(servo(obs))
+            if term or trunc:
+                break
+        moved.append(info["final"]["first_block_displacement_m"])
+    assert np.median(moved) < 0.002, moved
+
+
 def test_rotation_helpers_are_consistent() -> None:
     q = np.array([0.9, 0.1, -0.3, 0.2])
     q /= np.linalg.norm(q)
@@ -115,3 +129,42 @@ def test_structures_the_gripper_cannot_hold_are_refused() -> None:
         BlockPlaceEnv(drawn)
     ok = task_structures(30, DEV_SEED)
     assert len(ok) == 30 and len({s.placement for s in ok}) > 5
+
+
+def test_the_grasp_leaves_the_fingers_clear_of_the_first_block_at_the_goal() -> None:
+    """At the goal, every drawn grasp's pads end above the top of each first-block cell beside or under
+    them; rows whose pads would reach down beside one are raised or dropped, never kept as they were."""
+    from jigless.envs.block_grasp import (
+        JAW_MARGIN_M,
+        UP_JITTER_M,
+        draw_grasp,
+        first_block_cells,
+        grasp_rows,
+    )
+    from jigless.samples.blocks import block, placements
+    from jigless.sim.grippers.robotiq_2f85 import PAD_HALF
+
+    blk = block("sl").with_clearance(0.008)
+    half = 0.5 * (blk.unit_m - blk.clearance_m)
+    rng = np.random.default_rng(DEV_SEED)
+    raised = dropped = 0
+    for p in placements(blk, blk):
+        rot = np.asarray(p.rotation, dtype=float)
+        cells = first_block_cells(blk, blk, p)
+        free, clear = grasp_rows(blk, rot, 0.085), grasp_rows(blk, rot, 0.085, cells)
+        dropped += len(free) - len(clear)
+        raised += sum(r.up_min_m > UP_JITTER_M[0] for r in clear)
+        if not clear:
+            continue
+        for _ in range(10):
+            grasp, _width = draw_grasp(blk, rot, 0.085, rng, cells)
+            tcp = rot @ grasp.p  # the TCP in the goal-aligned frame
+            jaw = int(np.argmax(np.abs(rot @ grasp.rotation[:, 0])))  # the tool's x: the closing axis
+            cross = 1 - jaw
+            side = np.abs(cells[:, cross] - tcp[cross]) < half + PAD_HALF[1]  # across the pads' width
+            # ... and reaching out past a gripped face, into the pads' span along the jaw axis
+            beside = side & (np.abs(cells[:, jaw] - tcp[jaw]) + half > 0.5 * _width + 1e-9)
+            beside &= np.abs(cells[:, jaw] - tcp[jaw]) - half < 0.5 * _width + 2 * PAD_HALF[0]
+            if beside.any():
+                assert tcp[2] - PAD_HALF[2] >= cells[beside, 2].max() + half + JAW_MARGIN_M - 1e-9
+    assert raised > 0 and dropped > 0

@@ -14,6 +14,7 @@ import pytest
 
 from jigless.errors import ConfigError
 from jigless.training import td3_eval as e
+from jigless.training import td3_setup
 from jigless.training import td3_train as t
 from jigless.training.td3_eval import FIG9_KEYS, FINAL_KEYS, eval_envs, evaluate, summarize
 
@@ -94,6 +95,7 @@ SMALL = {
     "eval_episodes": 32,
     "checkpoint_every": 1000,
     "start_method": "fork",
+    "demo_episodes": 0,
 }
 """A configuration the stand-in learns in 2 000 steps (the paper's schedule from a larger initial rate)."""
 
@@ -131,7 +133,7 @@ def test_the_untrained_actor_holds_the_block_closed_and_still_and_its_target_agr
     obs = np.random.default_rng(0).normal(0, 1, (256, 7)).astype(np.float32)
     grip = {}
     for init in (0.98, None):
-        model = t._new_model(t.TD3Config(**{**SMALL, "grip_closed_init": init}), env, tmp_path)
+        model = td3_setup.new_model(t.TD3Config(**{**SMALL, "grip_closed_init": init}), env, tmp_path)
         act, _ = model.predict(obs, deterministic=True)
         grip[init] = act[:, 6]
         if init is not None:  # init_still: the joints start at rest
@@ -145,7 +147,7 @@ def test_the_untrained_actor_holds_the_block_closed_and_still_and_its_target_agr
 
 
 def test_reward_scale_scales_what_the_learner_sees_and_not_what_the_monitor_logs():
-    envs = [t._train_env(FakePlaceEnv, {}, scale) for scale in (1.0, 10.0)]
+    envs = [td3_setup.train_env(FakePlaceEnv, {}, scale) for scale in (1.0, 10.0)]
     for env in envs:
         env.reset(seed=3)
     act = np.full(7, 0.3, dtype=np.float32)
@@ -208,7 +210,11 @@ def test_a_short_td3_run_lowers_the_cost_and_writes_figure9(tmp_path):
         again = summarize(evaluate(policy, envs, 32, base_seed=1))  # the training's eval seed
     finally:
         envs.close()
-    assert again["cost_mean"] == final  # the record's final figures are the shipped model's
+    # the model written is the validation's best after step 0 (select_best), and its figures are its own
+    learned = [r for r in curves if r["step"] > 0]
+    best = min(learned, key=lambda r: (r["position_error_mm_mean"], r["cost_mean"]))
+    assert saved["selected"] == json.loads(json.dumps(best))
+    assert again["cost_mean"] == best["cost_mean"]
     zipped, record = t.export_policy(out, tmp_path / "weights")
     assert zipped.name == "td3_blockplace.zip" and record.exists()
 
@@ -321,6 +327,8 @@ def test_a_short_td3_run_lowers_the_cost_on_the_8mm_block_placing_task(tmp_path)
         buffer_size=20_000,
         net_arch=(256, 256),
         reward_scale=1.0,
+        demo_episodes=0,  # (TD3 from scratch, the paper's protocol)
+        select_best=False,
     )
     meta = t.train_td3(cfg, src, tmp_path / "run")
     untrained, final = meta["curves"][0], meta["curves"][-1]

@@ -4,10 +4,14 @@ The policy (``td3_blockplace.zip`` in ``$JIGLESS_WEIGHTS`` or the package's weig
 episode per structure, deterministic actions, episode ``i`` seeded from the bench seed and ``i``
 (:mod:`jigless.training.td3_eval`), on two sets:
 
-- the first ``--episodes`` of the run's **test structures** (the unseen set its training evaluated on every
-  100 000 steps, the paper's protocol), and
-- ``--episodes`` **held-out structures** drawn with the bench seed (never a training structure), which no
-  part of the training looked at: the bench's headline figures.
+- the first ``--episodes`` of the run's **test structures** (the paper's 1 000 unseen ones; the training
+  evaluated on its own validation structures, :func:`jigless.envs.block_place.validation_structures`, so
+  no part of it looked at these), and
+- ``--episodes`` **held-out structures** drawn with the bench seed (never a training structure), which
+  nobody looked at while developing either: the bench's headline figures;
+
+and, as the baseline, the observation-only servo alone (:class:`jigless.envs.block_servo.Servo`: the
+residual environment's zero policy) on the same held-out structures and seeds (``servo_held_out``).
 
 The environment is rebuilt from the policy's record (``td3_blockplace.json`` next to it, written by
 ``jigless train td3``): its structure counts and ``BlockPlaceConfig``. Writes ``episodes.jsonl`` (one row per
@@ -81,8 +85,17 @@ def _tick(tick: Progress, name: str, _done: int) -> None:
     tick(name)
 
 
+class ZeroResidual:
+    """The residual environment's zero policy: the observation-only servo alone (the baseline)."""
+
+    def predict(self, observation: Any, *, deterministic: bool = True) -> tuple[Any, None]:
+        import numpy as np
+
+        return np.zeros((len(observation), 7), dtype=np.float32), None
+
+
 def _total(o: Seed002Options) -> int | None:
-    return 2 * o.episodes if policy_path(o).is_file() else None  # (no bar before a missing file's error)
+    return 3 * o.episodes if policy_path(o).is_file() else None  # (no bar before a missing file's error)
 
 
 def seed002_bench(o: Seed002Options, progress: Progress | None = None) -> dict[str, Any]:
@@ -92,7 +105,8 @@ def seed002_bench(o: Seed002Options, progress: Progress | None = None) -> dict[s
 
     from jigless.envs.block_place import BlockPlaceConfig, task_structures, train_test_structures
     from jigless.training.td3_eval import (
-        BLOCK_PLACE_ID,
+        BLOCK_PLACE_IDS,
+        RESIDUAL_ID,
         close_quietly,
         dataclass_from_dict,
         eval_envs,
@@ -105,11 +119,13 @@ def seed002_bench(o: Seed002Options, progress: Progress | None = None) -> dict[s
     path = policy_path(o)
     rec = _record(path)
     env_info = rec["config"]["env"]
-    if env_info.get("id") != BLOCK_PLACE_ID:
-        raise ConfigError(f"{path} was trained on {env_info.get('id')!r}, not {BLOCK_PLACE_ID}")
+    env_id = env_info.get("id")
+    if env_id not in BLOCK_PLACE_IDS:
+        raise ConfigError(f"{path} was trained on {env_id!r}, not one of {', '.join(BLOCK_PLACE_IDS)}")
     cfg = dataclass_from_dict(BlockPlaceConfig, env_info.get("config", {}))
     train, test = train_test_structures(cfg, int(env_info["n_train"]), int(env_info["n_test"]))
-    sets = {"test": test[: o.episodes], "held_out": task_structures(o.episodes, o.seed, cfg, exclude=train)}
+    held_out = task_structures(o.episodes, o.seed, cfg, exclude=train)
+    sets = {"test": test[: o.episodes], "held_out": held_out, "servo_held_out": held_out}
     o.out.mkdir(parents=True, exist_ok=True)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -119,10 +135,16 @@ def seed002_bench(o: Seed002Options, progress: Progress | None = None) -> dict[s
         model = TD3.load(path, device="cpu")
         with rows.open("w") as f:
             for name, structures in sets.items():
-                envs = eval_envs(BLOCK_PLACE_ID, {"structures": structures, "config": cfg}, o.n_envs)
+                servo = name.startswith("servo")
+                kind = RESIDUAL_ID if servo else env_id
+                envs = eval_envs(kind, {"structures": structures, "config": cfg}, o.n_envs)
                 try:
                     finals = evaluate(
-                        model, envs, len(structures), o.seed, functools.partial(_tick, tick, name)
+                        ZeroResidual() if servo else model,
+                        envs,
+                        len(structures),
+                        o.seed,
+                        functools.partial(_tick, tick, name),
                     )
                 finally:
                     close_quietly(envs)
@@ -158,6 +180,7 @@ def tables(summary: dict[str, Any], _o: Seed002Options) -> list[Any]:
     t.add_column(
         f"held-out, seed {summary['seed']} ({summary['sets']['held_out']['episodes']})", justify="right"
     )
+    t.add_column("servo alone, held-out", justify="right")
     t.add_column("paper", justify="right")
     rows = (
         ("position error, mean \\[mm]", "position_error_mm_mean", "{:.2f}", "≈ 8"),
@@ -169,11 +192,11 @@ def tables(summary: dict[str, Any], _o: Seed002Options) -> list[Any]:
         ("cost, mean", "cost_mean", "{:.3f}", "-"),
     )
     for label, key, fmt, paper in rows:
-        vals = [summary["sets"][s][key] for s in ("test", "held_out")]
+        vals = [summary["sets"][s][key] for s in ("test", "held_out", "servo_held_out")]
         t.add_row(label, *(pct(v) if fmt is None else fmt.format(v) for v in vals), paper)
     wall = summary.get("train_wall_s")
-    t.add_row("training steps", str(summary["train_steps"]), "", "12 000 000")
-    t.add_row("training wall time \\[h]", "-" if wall is None else f"{wall / 3600:.1f}", "", "48")
+    t.add_row("training steps", str(summary["train_steps"]), "", "-", "12 000 000")
+    t.add_row("training wall time \\[h]", "-" if wall is None else f"{wall / 3600:.2f}", "", "-", "48")
     return [t]
 
 

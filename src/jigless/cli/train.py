@@ -188,6 +188,14 @@ def train_pkb_cmd(
     out.print(f"{time.perf_counter() - t0:.1f} s; agent in {out_file}")
 
 
+def _merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
+    """``a`` updated by ``b``, nested dictionaries merged key by key."""
+    out = dict(a)
+    for k, v in b.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
 @train_app.command("td3")
 def train_td3_cmd(
     steps: Annotated[
@@ -202,12 +210,20 @@ def train_td3_cmd(
     ] = None,
     eval_episodes: Annotated[
         int | None,
-        typer.Option(min=1, help="Test structures per evaluation, one episode each [default 1000]."),
+        typer.Option(min=1, help="Validation structures per evaluation, one episode each [default 200]."),
     ] = None,
     n_envs: Annotated[
         int | None, typer.Option(min=1, help="Environment worker processes [default 2].")
     ] = None,
     seed: Annotated[int | None, typer.Option(help="Seed of the run [default 0].")] = None,
+    demos: Annotated[
+        int | None,
+        typer.Option(
+            min=0,
+            help="Demonstrations (the observation-only servo's episodes) in the replay buffer before TD3, "
+            "the actor cloned from the successful ones [default 1000; 0: TD3 from scratch, the paper's].",
+        ),
+    ] = None,
     config: Annotated[
         Path | None,
         typer.Option(
@@ -218,6 +234,13 @@ def train_td3_cmd(
     export: Annotated[
         Path | None, typer.Option(help="Copy the final td3_blockplace.zip and .json into this directory.")
     ] = None,
+    preset: Annotated[
+        str,
+        typer.Option(
+            help="residual: TD3 corrects the observation-only servo (the shipped policy's); direct: TD3 "
+            "from scratch commands the arm (the paper's). --config and the options override it."
+        ),
+    ] = "residual",
 ) -> None:
     """Train the TD3 block placer (seed 002 §3.4) on jigless/BlockPlace-v0; Figure 9 in --out."""
     import json
@@ -229,18 +252,22 @@ def train_td3_cmd(
     record: dict[str, Any] = {}
     if resume and (out_dir / "config.json").exists():
         record = json.loads((out_dir / "config.json").read_text())
-    elif config is not None:
-        record = json.loads(config.read_text())
-    if set(record) - {"td3", "env"}:
-        raise ConfigError(
-            f"{config}: unknown sections {sorted(set(record) - {'td3', 'env'})}; valid: td3, env"
-        )
+    else:
+        base = t.preset(preset)
+        given_file = json.loads(config.read_text()) if config is not None else {}
+        if set(given_file) - {"td3", "env"}:
+            bad = sorted(set(given_file) - {"td3", "env"})
+            raise ConfigError(f"{config}: unknown sections {bad}; valid: td3, env")
+        record = {
+            "td3": {**base["td3"], **given_file.get("td3", {})},
+            "env": _merge(base["env"], given_file.get("env", {})),
+        }
     given = {"total_steps": steps, "eval_every": eval_every, "eval_episodes": eval_episodes}
-    given |= {"n_envs": n_envs, "seed": seed}
+    given |= {"n_envs": n_envs, "seed": seed, "demo_episodes": demos}
     cfg = t.TD3Config.from_dict(
         {**record.get("td3", {}), **{k: v for k, v in given.items() if v is not None}}
     )
-    env = {"id": e.BLOCK_PLACE_ID, "n_train": 10_000, "n_test": 1_000, **record.get("env", {})}
+    env = {"id": e.BLOCK_PLACE_ID, **e.DEFAULT_SETS, **record.get("env", {})}
     source = e.source_from_info(env)
     with Progress(
         TextColumn("training TD3"),
@@ -256,11 +283,16 @@ def train_td3_cmd(
             cost = "-" if f["train_cost"] is None else f"{f['train_cost']:.3f}"
             test = "-" if f["eval_cost"] is None else f"{f['eval_cost']:.3f}"
             info = f"lr {f['lr']:.1e} · cost {cost} · test {test} · {f['steps_per_s']:.0f}/s"
-            progress.update(task, completed=step, info="evaluating…" if f["phase"] == "eval" else info)
+            phase = f["phase"]
+            if phase == "eval":
+                info = "evaluating…"
+            elif phase != "train":
+                info = phase
+            progress.update(task, completed=step, info=info)
 
         meta = t.train_td3(cfg, source, out_dir, resume=resume, progress=tick)
     final = meta["final"]
-    tab = Table(title=f"TD3 after {meta['train_steps']} steps: {final['episodes']} test structures")
+    tab = Table(title=f"TD3 after {meta['train_steps']} steps: {final['episodes']} validation structures")
     tab.add_column("measure")
     tab.add_column("mean", justify="right")
     tab.add_column("5 %", justify="right")

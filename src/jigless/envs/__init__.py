@@ -23,6 +23,10 @@ ENVS: dict[str, tuple[str, str]] = {
         "jigless.envs.block_place:BlockPlaceEnv",
         "seed 002 block placing: joints, tracked blocks, goal → joint velocities, gripper",
     ),
+    "jigless/BlockPlaceResidual-v0": (
+        "jigless.envs.block_residual:BlockPlaceResidualEnv",
+        "seed 002 block placing as a bounded correction to the observation-only servo's commands",
+    ),
 }
 """Registry: Gymnasium id -> (entry point, one line of what it is)."""
 

@@ -30,7 +30,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from jigless.envs.block_grasp import draw_grasp, grasp_rows
+from jigless.envs.block_grasp import draw_grasp, first_block_cells, grasp_rows
 from jigless.errors import ConfigError, IKError
 from jigless.learning.block_costs import (
     RELEASE_DISTANCE_M,
@@ -47,7 +47,14 @@ from jigless.samples.blocks import Block, block
 from jigless.sim.block_cell import BlockCell, BlockCellConfig
 from jigless.sim.config import CellConfig, GripperConfig
 from jigless.sim.robots import ROBOTS
-from jigless.sim.structures import TEST_SEED, TRAIN_SEED, Placement, Structure, draw_structures
+from jigless.sim.structures import (
+    TEST_SEED,
+    TRAIN_SEED,
+    VAL_SEED,
+    Placement,
+    Structure,
+    draw_structures,
+)
 from jigless.sim.tracker import OpticalTracker, TrackerConfig
 from jigless.sim.world import robot_spec
 
@@ -124,11 +131,13 @@ class BlockPlaceConfig:
 
 def graspable(blk: Block, stroke_m: float) -> Callable[[Placement], bool]:
     """The predicate "the gripper (``stroke_m`` [m]) can hold block 2 from above in this placement's goal
-    orientation" (:func:`~jigless.envs.block_grasp.grasp_rows`): structures are drawn with it, since an
-    episode starts with the block in the hand at the goal orientation."""
+    orientation and let go of it there, its fingers clear of block 1"
+    (:func:`~jigless.envs.block_grasp.grasp_rows`): structures are drawn with it, since an episode starts
+    with the block in the hand at the goal orientation."""
 
     def keep(p: Placement) -> bool:
-        return bool(grasp_rows(blk, np.asarray(p.rotation, dtype=float), stroke_m))
+        rot = np.asarray(p.rotation, dtype=float)
+        return bool(grasp_rows(blk, rot, stroke_m, first_block_cells(blk, blk, p)))
 
     return keep
 
@@ -152,6 +161,14 @@ def train_test_structures(
     """The training set (10 000) and the disjoint test set (1 000) of the paper's protocol."""
     train = task_structures(n_train, TRAIN_SEED, config)
     return train, task_structures(n_test, TEST_SEED, config, exclude=train)
+
+
+def validation_structures(
+    config: BlockPlaceConfig | None = None, n: int = 200, exclude: Sequence[Structure] = ()
+) -> list[Structure]:
+    """``n`` validation structures (:data:`~jigless.sim.structures.VAL_SEED`) for the evaluations during
+    training, none equal to one in ``exclude`` (pass the training and the test sets)."""
+    return task_structures(n, VAL_SEED, config, exclude=exclude)
 
 
 def _rot6(mat: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -237,7 +254,8 @@ class BlockPlaceEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         euler = np.radians(rng.uniform(-c.spawn_euler_deg, c.spawn_euler_deg, 3))
         spawn = Pose.from_arrays(spawn_p, quat_mul(goal2.quat, _euler_quat(euler)))
         rotation = np.asarray(s.placement.rotation, dtype=float)
-        grasp, width = draw_grasp(self.block, rotation, 2.0 * self.cell.half_open, rng)
+        obstacles = first_block_cells(self.block, self.block, s.placement)
+        grasp, width = draw_grasp(self.block, rotation, 2.0 * self.cell.half_open, rng, obstacles)
         try:
             q = self._ik.solve(spawn @ grasp, self._home)
         except IKError as e:
@@ -360,4 +378,5 @@ __all__ = [
     "graspable",
     "task_structures",
     "train_test_structures",
+    "validation_structures",
 ]

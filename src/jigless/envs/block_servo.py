@@ -4,8 +4,11 @@ It reads only the environment's observation vector (:mod:`jigless.envs.block_pla
 the tracked blocks' poses and the goal), never the simulator, so it respects the oracle wall: with the
 tracker blind it fails. Each call turns one observation into one action: it drives the tracked block's
 centre towards the goal with a Jacobian of its own kinematic model of the arm (the joint angles from the
-observation), turns it towards the goal orientation, releases when the tracked centre is within
-:data:`RELEASE_M` of the goal and then backs off upwards.
+observation), turns it towards the goal orientation, first to a point :data:`APPROACH_M` above the goal,
+then — once the block is over the goal and turned (:data:`ALIGN_M`, :data:`ALIGN_DEG`) — straight down,
+releases when the tracked centre is within :data:`RELEASE_M` of the goal and then backs off upwards.
+(Driving the centre straight at the goal swept the block through the first one: on 40 development
+episodes the first block moved 35 mm on average and 43 % of the placements were within 8 mm.)
 
 It is the baseline placer of the design-tool bridge's builds (``placer="servo"``) and the oracle-wall test's
 controller.
@@ -25,7 +28,7 @@ from jigless.sim.config import CellConfig
 from jigless.sim.robots import ROBOTS
 from jigless.sim.world import robot_spec
 
-RELEASE_M = 0.003
+RELEASE_M = 0.0008
 """The servo opens the gripper when the tracked block's centre is this close to its goal [m]."""
 GAIN_POS = 2.5
 """Proportional gain of the block's centre velocity on its position error [1/s]."""
@@ -35,6 +38,14 @@ GAIN_ROT = 2.0
 """Proportional gain of the angular velocity on the orientation error [1/s]."""
 BACK_OFF_M_S = 0.15
 """Upward velocity after the release [m/s]."""
+APPROACH_M = 0.04
+"""The servo first brings the block's centre this far above its goal [m]..."""
+ALIGN_M = 0.002
+"""... until its horizontal error is below this [m] and its height error below :data:`APPROACH_TOL_M`..."""
+APPROACH_TOL_M = 0.01
+"""(the height tolerance of the approach point [m])..."""
+ALIGN_DEG = 1.5
+"""... and its orientation error below this [°]; then it descends."""
 
 _SLICE_BLOCK_POS = slice(33, 36)
 _SLICE_BLOCK_ROT = slice(36, 42)
@@ -78,6 +89,7 @@ class Servo:
         self.site = self.model.site("tcp").id
         self.centre = np.array([float(area_centre[0]), float(area_centre[1]), 0.0])
         self.released = False
+        self.descending = False
         self._jp = np.zeros((3, self.model.nv))
         self._jr = np.zeros((3, self.model.nv))
 
@@ -95,12 +107,20 @@ class Servo:
             self.released = True
             v, w, grip = np.array([0.0, 0.0, BACK_OFF_M_S]), np.zeros(3), 0.0
         else:
-            v = np.clip(GAIN_POS * err, -MAX_SPEED_M_S, MAX_SPEED_M_S)
             r_block, r_goal = rot_from_6d(o[_SLICE_BLOCK_ROT]), rot_from_6d(o[_SLICE_GOAL_ROT])
-            w, grip = GAIN_ROT * rot_log(r_goal @ r_block.T), 1.0
+            rot_err = rot_log(r_goal @ r_block.T)
+            if not self.descending:
+                err = err + np.array([0.0, 0.0, APPROACH_M])
+                self.descending = bool(
+                    np.hypot(err[0], err[1]) < ALIGN_M
+                    and abs(err[2]) < APPROACH_TOL_M
+                    and np.linalg.norm(rot_err) < math.radians(ALIGN_DEG)
+                )
+            v = np.clip(GAIN_POS * err, -MAX_SPEED_M_S, MAX_SPEED_M_S)
+            w, grip = GAIN_ROT * rot_err, 1.0
         j = np.vstack([self._jp[:, :6], self._jr[:, :6]])
         qd = np.linalg.lstsq(j, np.concatenate([v, w]), rcond=None)[0]
         return np.append(np.clip(qd, -1.0, 1.0), grip).astype(np.float32)
 
 
-__all__ = ["RELEASE_M", "Servo", "rot_from_6d", "rot_log"]
+__all__ = ["ALIGN_DEG", "ALIGN_M", "APPROACH_M", "RELEASE_M", "Servo", "rot_from_6d", "rot_log"]

@@ -4,7 +4,9 @@
 * ``"servo"`` — :class:`jigless.envs.block_servo.Servo`, the observation-only servo (always available);
 * ``"td3"`` — the shipped Stable-Baselines3 TD3 policy, ``<weights>/td3_blockplace.zip`` (``jigless train
   td3``, then exported), deterministic actions, in the environment configuration it was trained with (its
-  record ``td3_blockplace.json``: ``config.env.config``); available only when that file is shipped and
+  record ``td3_blockplace.json``: ``config.env.config``); a policy trained on
+  ``jigless/BlockPlaceResidual-v0`` (the record's ``config.env.id``) runs as its correction to the servo
+  (:class:`jigless.envs.block_residual.ResidualController`); available only when that file is shipped and
   stable-baselines3 is installed.
 """
 
@@ -88,7 +90,19 @@ def make_placer(name: str, weights_dir: Path = WEIGHTS_DIR) -> PlacerSetup:
         action, _ = model.predict(obs, deterministic=True)
         return np.asarray(action, dtype=np.float32)
 
-    return PlacerSetup(lambda: policy, trained_config(weights_dir))
+    cfg = trained_config(weights_dir)
+    if _trained_env_id(weights_dir) == "jigless/BlockPlaceResidual-v0":
+        from jigless.envs.block_residual import ResidualController
+
+        return PlacerSetup(lambda: ResidualController(policy, cfg.area_centre, cfg.cell.robot), cfg)
+    return PlacerSetup(lambda: policy, cfg)
+
+
+def _trained_env_id(weights_dir: Path) -> str | None:
+    try:
+        return str(json.loads((weights_dir / f"{TD3_NAME}.json").read_text())["config"]["env"]["id"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 def trained_config(weights_dir: Path = WEIGHTS_DIR) -> BlockPlaceConfig:

@@ -51,6 +51,8 @@ TRAIN_SEED = 20_002
 """Seed of the training structures (10 000 in the paper)."""
 TEST_SEED = 21_002
 """Seed of the test structures (1 000, never one of the training ones)."""
+VAL_SEED = 22_002
+"""Seed of the validation structures (the evaluations during training; none a training or test one)."""
 
 SCHEMA, SCHEMA_VERSION = "jigless.structures", 1
 

@@ -16,6 +16,11 @@ from typing import Any
 
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
+from jigless.errors import ConfigError
+
+POLICY_NAME = "td3_blockplace"
+"""Base name of the final policy (``.zip``, SB3) and its record (``.json``)."""
+
 
 def checkpoints(out: Path) -> list[tuple[int, Path]]:
     """The complete checkpoints of a run directory, oldest first: (step, directory)."""
@@ -105,3 +110,35 @@ def keep_metrics_up_to(path: Path, step: int) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text("".join(json.dumps(r, sort_keys=True) + "\n" for r in rows))
     tmp.replace(path)
+
+
+def check_same_run(out: Path, record: dict[str, Any]) -> None:
+    saved = json.loads((out / "config.json").read_text())
+    # JSON round trip makes tuples lists: compare like with like
+    new = json.loads(json.dumps(record))
+    diff = sorted(
+        f"{part}.{k}"
+        for part in ("td3", "env")
+        for k in set(saved.get(part, {})) | set(new[part])
+        if saved.get(part, {}).get(k) != new[part].get(k)
+    )
+    if diff:
+        raise ConfigError(
+            f"{out} holds a run with other settings ({', '.join(diff)}); resume it with its own"
+        )
+
+
+def export_policy(run_dir: Path, dest: Path) -> tuple[Path, Path]:
+    """Copy a finished run's ``td3_blockplace.zip`` and ``.json`` into ``dest`` (the shipped weights:
+    ``src/jigless/weights``); returns the two paths."""
+    paths = []
+    for suffix in (".zip", ".json"):
+        src = run_dir / f"{POLICY_NAME}{suffix}"
+        if not src.exists():
+            raise ConfigError(f"{src} missing: the run in {run_dir} has not finished")
+        dest.mkdir(parents=True, exist_ok=True)
+        tmp = dest / f"{POLICY_NAME}.tmp{suffix}"
+        shutil.copyfile(src, tmp)
+        os.replace(tmp, dest / src.name)
+        paths.append(dest / src.name)
+    return paths[0], paths[1]

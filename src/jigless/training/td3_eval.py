@@ -125,6 +125,8 @@ class EnvSource:
         train_kwargs: keyword arguments of the training envs (the training structures).
         eval_kwargs: those of the evaluation envs (the unseen test structures, indices 0..n_eval-1).
         n_eval: number of evaluation structures.
+        demonstrator: makes one episode's demonstrator (observation → action), or None
+            (:mod:`jigless.training.td3_demos`).
         info: JSON description, recorded in ``config.json`` and the policy's record (the bench rebuilds
             the environments from it).
     """
@@ -133,10 +135,14 @@ class EnvSource:
     train_kwargs: Mapping[str, Any] = field(default_factory=dict)
     eval_kwargs: Mapping[str, Any] = field(default_factory=dict)
     n_eval: int = 1
+    demonstrator: Callable[[], Callable[[Any], Any]] | None = None
     info: Mapping[str, Any] = field(default_factory=dict)
 
 
 BLOCK_PLACE_ID = "jigless/BlockPlace-v0"
+RESIDUAL_ID = "jigless/BlockPlaceResidual-v0"
+"""The block placer's two environments: the policy commands the arm (the paper's), or corrects the servo."""
+BLOCK_PLACE_IDS = (BLOCK_PLACE_ID, RESIDUAL_ID)
 
 
 def dataclass_from_dict(cls: type[T], d: Mapping[str, Any]) -> T:
@@ -156,31 +162,65 @@ def dataclass_from_dict(cls: type[T], d: Mapping[str, Any]) -> T:
     return cls(**kw)
 
 
+DEFAULT_SETS = {"n_train": 10_000, "n_test": 1_000, "n_val": 200}
+"""The block placer's structure counts: the paper's 10 000 training and 1 000 test structures, and ours,
+200 validation structures for the evaluations during training."""
+
+
 def block_place_source(
-    n_train: int = 10_000, n_test: int = 1_000, config: Mapping[str, Any] | None = None
+    n_train: int = 10_000,
+    n_test: int = 1_000,
+    config: Mapping[str, Any] | None = None,
+    n_val: int = 200,
+    env_id: str = BLOCK_PLACE_ID,
 ) -> EnvSource:
-    """The paper's task: ``jigless/BlockPlace-v0`` on ``n_train`` training and ``n_test`` test structures
+    """The paper's task: ``jigless/BlockPlace-v0`` on ``n_train`` training structures, evaluated during
+    training on ``n_val`` validation structures (:func:`jigless.envs.block_place.validation_structures`,
+    none a training or a test one), the ``n_test`` test structures kept for the bench
     (:func:`jigless.envs.block_place.train_test_structures`: the config's block and clearance, structures
-    the gripper can start from), every env made with the ``BlockPlaceConfig`` that ``config`` (its
-    ``asdict`` form, partial or empty) describes."""
-    from jigless.envs.block_place import BlockPlaceConfig, train_test_structures
+    the gripper can start from); every env made with the ``BlockPlaceConfig`` that ``config`` (its
+    ``asdict`` form, partial or empty) describes; ``env_id`` one of :data:`BLOCK_PLACE_IDS`. The
+    demonstrator of :data:`BLOCK_PLACE_ID` is the observation-only servo; that of :data:`RESIDUAL_ID` the
+    zero correction (the servo alone, :func:`jigless.envs.block_residual.zero_correction`)."""
+    if env_id not in BLOCK_PLACE_IDS:
+        raise ConfigError(
+            f"unknown block-placing environment {env_id!r}; valid: {', '.join(BLOCK_PLACE_IDS)}"
+        )
+    from jigless.envs.block_place import BlockPlaceConfig, train_test_structures, validation_structures
+    from jigless.envs.block_residual import zero_correction
+    from jigless.envs.block_servo import Servo
 
     cfg = dataclass_from_dict(BlockPlaceConfig, config or {})
     train, test = train_test_structures(cfg, n_train=n_train, n_test=n_test)
+    val = validation_structures(cfg, n_val, exclude=[*train, *test])
+    servo = functools.partial(Servo, cfg.area_centre, cfg.cell.robot)
+    zero: Callable[[], Callable[[Any], Any]] = lambda: zero_correction  # noqa: E731
     return EnvSource(
-        make=BLOCK_PLACE_ID,
+        make=env_id,
         train_kwargs={"structures": train, "config": cfg},
-        eval_kwargs={"structures": test, "config": cfg},
-        n_eval=len(test),
-        info={"id": BLOCK_PLACE_ID, "n_train": n_train, "n_test": n_test, "config": asdict(cfg)},
+        eval_kwargs={"structures": val, "config": cfg},
+        n_eval=len(val),
+        demonstrator=servo if env_id == BLOCK_PLACE_ID else zero,
+        info={
+            "id": env_id,
+            "n_train": n_train,
+            "n_test": n_test,
+            "n_val": n_val,
+            "config": asdict(cfg),
+        },
     )
 
 
 def source_from_info(info: Mapping[str, Any]) -> EnvSource:
     """The environments a run's ``env`` record (``config.json``, the policy's record) describes."""
-    if info.get("id") != BLOCK_PLACE_ID:
-        raise ConfigError(f"no way to rebuild the environments of {dict(info)}: only {BLOCK_PLACE_ID} runs")
-    return block_place_source(int(info["n_train"]), int(info["n_test"]), info.get("config"))
+    if info.get("id") not in BLOCK_PLACE_IDS:
+        raise ConfigError(
+            f"no way to rebuild the environments of {dict(info)}: only {', '.join(BLOCK_PLACE_IDS)} runs"
+        )
+    n_val = int(info.get("n_val", DEFAULT_SETS["n_val"]))
+    return block_place_source(
+        int(info["n_train"]), int(info["n_test"]), info.get("config"), n_val, str(info["id"])
+    )
 
 
 def _scheduled_env(make: EnvMaker, kwargs: Mapping[str, Any]) -> gym.Env:

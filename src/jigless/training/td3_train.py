@@ -3,10 +3,10 @@
 TD3 is SB3's (twin critics, target-policy smoothing, delayed actor updates), trained on vectorised
 environments (``n_envs`` worker processes, one per core by default) with the paper's learning-rate schedule
 (:func:`paper_lr`: 10^−4.5, divided by √10 at 40, 60, 80, 90 and 95 % of the run). Every ``eval_every``
-steps the deterministic policy runs one episode on each of the first ``eval_episodes`` unseen test
-structures (:mod:`jigless.training.td3_eval`): the Figure 9 figures go to ``metrics.jsonl`` (one line per
-evaluation) and to TensorBoard (``tb/``, SB3's logger, ``eval/*``); ``fig9.png`` is redrawn at each
-checkpoint.
+steps the deterministic policy runs one episode on each of the first ``eval_episodes`` validation
+structures (:mod:`jigless.training.td3_eval`; none a training or a test structure: the test set is the
+bench's): the Figure 9 figures go to ``metrics.jsonl`` (one line per evaluation)
+and to TensorBoard (``tb/``, SB3's logger, ``eval/*``); ``fig9.png`` is redrawn at each checkpoint.
 
 The run directory holds ``config.json``, ``metrics.jsonl``, ``checkpoints/step-N/`` (the model, its replay
 buffer and ``state.json``; each written into a temporary directory and renamed into place, so a kill never
@@ -23,7 +23,6 @@ environments are reset); the random streams restart from a seed derived from the
 from __future__ import annotations
 
 import collections
-import functools
 import json
 import os
 import shutil
@@ -34,69 +33,38 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import TD3
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import VecEnv
 
 from jigless.errors import ConfigError
 from jigless.training.td3_checkpoints import (
+    POLICY_NAME,
     append_jsonl,
+    check_same_run,
     checkpoints,
     clean_partial,
+    export_policy,  # noqa: F401  (the CLI's export step, re-exported)
     keep_metrics_up_to,
     read_metrics,
     write_checkpoint,
     write_json,
 )
+from jigless.training.td3_demos import seed_run
 from jigless.training.td3_eval import (
-    EnvMaker,
     EnvSource,
     close_quietly,
     dataclass_from_dict,
     episode_seed,
     eval_envs,
     evaluate,
-    make_env,
     summarize,
-    vec_env,
 )
-from jigless.training.td3_init import bias_last_action
-
-LR0 = 10**-4.5
-"""The paper's initial learning rate."""
-LR_MILESTONES = (0.4, 0.6, 0.8, 0.9, 0.95)
-"""Fractions of the run after which the learning rate is divided by √10."""
-LR_FACTOR = 10**-0.5
-"""The decay factor at each milestone (1/√10)."""
-
-POLICY_NAME = "td3_blockplace"
-"""Base name of the final policy (``.zip``, SB3) and its record (``.json``)."""
-
-
-def paper_lr(
-    done: float, lr0: float = LR0, milestones: tuple[float, ...] = LR_MILESTONES, factor: float = LR_FACTOR
-) -> float:
-    """The learning rate once fraction ``done`` (0–1) of the run's steps is done: ``lr0`` times ``factor``
-    per milestone reached (a milestone counts from the step it is reached on)."""
-    return lr0 * factor ** sum(done >= m - 1e-12 for m in milestones)
-
-
-@dataclass(frozen=True)
-class StepDecay:
-    """SB3's learning-rate schedule: a callable of ``progress_remaining`` (1 at the start, 0 at the end,
-    computed by SB3 on the whole step budget) giving :func:`paper_lr` of ``1 − progress_remaining``."""
-
-    lr0: float = LR0
-    milestones: tuple[float, ...] = LR_MILESTONES
-    factor: float = LR_FACTOR
-
-    def __call__(self, progress_remaining: float) -> float:
-        return paper_lr(1.0 - progress_remaining, self.lr0, self.milestones, self.factor)
+from jigless.training.td3_init import penalise_actions
+from jigless.training.td3_schedule import LR0, LR_FACTOR, LR_MILESTONES, StepDecay, paper_lr  # noqa: F401
+from jigless.training.td3_setup import new_model, train_envs
 
 
 @dataclass(frozen=True)
@@ -120,7 +88,7 @@ class TD3Config:
         train_freq: vector-env steps between updates (each is ``n_envs`` env steps).
         gradient_steps: updates after each of them: ``gradient_steps / n_envs`` updates per env step
             (1 with 2 envs: one update per 2 env steps).
-        eval_every: env steps between evaluations. eval_episodes: test structures per evaluation (one
+        eval_every: env steps between evaluations. eval_episodes: validation structures per evaluation (one
             episode each, deterministic actions). eval_seed: seed base of the evaluation episodes.
         eval_at_start: evaluate the untrained policy too (the curves' first point).
         checkpoint_every: env steps between checkpoints.
@@ -132,6 +100,15 @@ class TD3Config:
         reward_scale: the learner sees the env's reward times this (the logged returns stay the env's). 20:
             at 1 the twin critics' values of holding and of dropping the block differed by less than their
             error and five runs learnt to drop it; at 20 the episodes stayed 60 steps long and the cost fell.
+        demo_episodes: demonstrator episodes in the replay buffer before TD3 starts
+            (:mod:`jigless.training.td3_demos`; 0: the paper's protocol, TD3 from scratch).
+        demo_noise: σ of the noise on the demonstrations' executed joint commands (scaled actions).
+        bc_steps: behaviour-cloning updates of the actor on the successful demonstrations (0: none).
+        critic_warmup: TD3 updates with the actor frozen after the cloning (the critics learn its values).
+        action_penalty: β of :func:`jigless.training.td3_init.penalise_actions` (0: the plain TD3 actor
+            loss): for a residual policy, corrections cost β·|Q̄|·mean(a²).
+        select_best: the policy written at the end is the evaluated one (after step 0) with the smallest
+            mean position error on the validation structures (``best.zip`` during the run); else the last.
         torch_threads: threads of the learner process (1: the cores go to the env workers).
         device: torch device of the networks. start_method: multiprocessing start method of the workers
             (None: SB3's default, forkserver).
@@ -156,13 +133,19 @@ class TD3Config:
     train_freq: int = 1
     gradient_steps: int = 1
     eval_every: int = 100_000
-    eval_episodes: int = 1_000
+    eval_episodes: int = 200
     eval_seed: int = 1
     eval_at_start: bool = True
     checkpoint_every: int = 100_000
     grip_closed_init: float | None = 0.98
     init_still: bool = True
     reward_scale: float = 20.0
+    demo_episodes: int = 1_000
+    demo_noise: float = 0.1
+    bc_steps: int = 20_000
+    critic_warmup: int = 10_000
+    action_penalty: float = 0.0
+    select_best: bool = True
     torch_threads: int = 1
     device: str = "cpu"
     start_method: str | None = None
@@ -173,6 +156,8 @@ class TD3Config:
                 raise ConfigError(f"TD3Config.{name} must be at least 1, got {getattr(self, name)}")
         if self.checkpoint_every < 1 or self.train_freq < 1 or self.gradient_steps < 0:
             raise ConfigError("TD3Config: checkpoint_every and train_freq ≥ 1, gradient_steps ≥ 0")
+        if min(self.demo_episodes, self.bc_steps, self.critic_warmup) < 0 or self.demo_noise < 0:
+            raise ConfigError("TD3Config: demo_episodes, demo_noise, bc_steps and critic_warmup ≥ 0")
         if self.grip_closed_init is not None and not 0.0 < self.grip_closed_init < 1.0:
             raise ConfigError(f"TD3Config.grip_closed_init must lie in (0, 1), got {self.grip_closed_init}")
 
@@ -185,68 +170,8 @@ class TD3Config:
         return StepDecay(self.lr0, self.lr_milestones, self.lr_factor)
 
 
-def _train_env(make: EnvMaker, kwargs: Mapping[str, Any], scale: float = 1.0) -> Any:
-    env = Monitor(make_env(make, kwargs))  # (the Monitor logs the env's own return)
-    return env if scale == 1.0 else gym.wrappers.TransformReward(env, lambda r: scale * float(r))
-
-
-def _train_envs(cfg: TD3Config, source: EnvSource) -> VecEnv:
-    fn = functools.partial(_train_env, source.make, dict(source.train_kwargs), cfg.reward_scale)
-    return vec_env([fn] * cfg.n_envs, cfg.start_method)
-
-
-def _new_model(cfg: TD3Config, env: VecEnv, tb: Path) -> TD3:
-    model = _sb3_model(cfg, env, tb)
-    if cfg.grip_closed_init is not None:
-        bias_last_action(model, cfg.grip_closed_init, cfg.init_still)
-    return model
-
-
-def _sb3_model(cfg: TD3Config, env: VecEnv, tb: Path) -> TD3:
-    n_act = int(np.prod(env.action_space.shape or (1,)))
-    noise = NormalActionNoise(np.zeros(n_act), cfg.action_noise_sigma * np.ones(n_act))
-    policy = "MultiInputPolicy" if env.observation_space.__class__.__name__ == "Dict" else "MlpPolicy"
-    return TD3(
-        policy,
-        env,
-        learning_rate=cfg.schedule(),
-        buffer_size=cfg.buffer_size,
-        learning_starts=cfg.learning_starts,
-        batch_size=cfg.batch_size,
-        tau=cfg.tau,
-        gamma=cfg.gamma,
-        train_freq=cfg.train_freq,
-        gradient_steps=cfg.gradient_steps,
-        action_noise=noise,
-        policy_delay=cfg.policy_delay,
-        target_policy_noise=cfg.target_policy_noise,
-        target_noise_clip=cfg.target_noise_clip,
-        policy_kwargs={"net_arch": list(cfg.net_arch)},
-        tensorboard_log=str(tb),
-        verbose=0,
-        seed=cfg.seed,
-        device=cfg.device,
-    )
-
-
 def _config_record(cfg: TD3Config, source: EnvSource) -> dict[str, Any]:
     return {"td3": asdict(cfg), "env": dict(source.info)}
-
-
-def _check_same_run(out: Path, record: dict[str, Any]) -> None:
-    saved = json.loads((out / "config.json").read_text())
-    # JSON round trip makes tuples lists: compare like with like
-    new = json.loads(json.dumps(record))
-    diff = sorted(
-        f"{part}.{k}"
-        for part in ("td3", "env")
-        for k in set(saved.get(part, {})) | set(new[part])
-        if saved.get(part, {}).get(k) != new[part].get(k)
-    )
-    if diff:
-        raise ConfigError(
-            f"{out} holds a run with other settings ({', '.join(diff)}); resume it with its own"
-        )
 
 
 TrainProgress = Callable[[int, dict[str, Any]], None]
@@ -305,6 +230,7 @@ class _Run:
     next_eval: int = 0
     next_ckpt: int = 0
     evals: list[dict[str, Any]] = field(default_factory=list)
+    best: dict[str, Any] | None = None
 
     def wall(self) -> float:
         return self.wall_before + (time.perf_counter() - self.t_session)
@@ -326,6 +252,12 @@ class _Run:
             **summarize(finals),
         }
         append_jsonl(self.out / "metrics.jsonl", row)
+        if self.cfg.select_best and step > 0 and _better(row, self.best):
+            tmp = self.out / f"{BEST_NAME}.tmp.zip"
+            model.save(tmp)
+            os.replace(tmp, self.out / f"{BEST_NAME}.zip")
+            write_json(self.out / f"{BEST_NAME}.json", row)
+            self.best = row
         for k, v in row.items():
             if k not in ("step", "wall_s"):
                 model.logger.record(f"eval/{k}", v)
@@ -363,6 +295,19 @@ class _Run:
         )
 
 
+BEST_NAME = "best"
+"""The run directory's best model so far (``best.zip``) and its evaluation (``best.json``)."""
+
+
+def _better(row: Mapping[str, Any], best: Mapping[str, Any] | None) -> bool:
+    """``row`` beats ``best``: a smaller mean position error on the validation structures, then a smaller
+    mean cost."""
+    if best is None:
+        return True
+    key = ("position_error_mm_mean", "cost_mean")
+    return tuple(row[k] for k in key) < tuple(best[k] for k in key)
+
+
 def _lr(model: TD3) -> float:
     return float(model.actor.optimizer.param_groups[0]["lr"])
 
@@ -376,8 +321,10 @@ def train_td3(
     progress: TrainProgress | None = None,
 ) -> dict[str, Any]:
     """Train (or, with ``resume``, continue) a TD3 run in ``out``; returns the policy's record (what
-    ``td3_blockplace.json`` holds: ``train_steps``, ``train_wall_s`` [s], ``eval_wall_s`` [s], ``final``
-    (the last evaluation), ``curves`` (every evaluation, Figure 9), ``config``). A fresh run refuses a
+    ``td3_blockplace.json`` holds: ``train_steps`` (TD3's), ``demo_steps`` and ``demos`` (the
+    demonstrations' record), ``train_wall_s`` [s] (demonstrations included), ``eval_wall_s`` [s], ``final``
+    (the last evaluation), ``selected`` (the evaluation of the policy written, :attr:`TD3Config.select_best`),
+    ``curves`` (every evaluation, Figure 9), ``config``). A fresh run refuses a
     directory that holds checkpoints; a resumed one refuses other settings than the run's own.
     The learner process uses ``cfg.torch_threads`` torch threads while it runs."""
     out.mkdir(parents=True, exist_ok=True)
@@ -386,13 +333,13 @@ def train_td3(
     if found and not resume:
         raise ConfigError(f"{out} holds a TD3 run; pass --resume to continue it, or choose another --out")
     if resume and (out / "config.json").exists():
-        _check_same_run(out, record)
+        check_same_run(out, record)
     clean_partial(out)
     write_json(out / "config.json", record)
     threads = torch.get_num_threads()
     torch.set_num_threads(cfg.torch_threads)
     try:
-        train_env = _train_envs(cfg, source)
+        train_env = train_envs(cfg, source)
         try:
             evaluator = eval_envs(source.make, source.eval_kwargs, cfg.n_envs, cfg.start_method)
             try:
@@ -430,16 +377,26 @@ def _train(
             custom_objects={"learning_rate": sched, "lr_schedule": sched},
         )
         model.load_replay_buffer(ckpt / "replay_buffer.pkl")
+        penalise_actions(model, cfg.action_penalty)
         model.tensorboard_log = str(out / "tb")  # (the run directory may have moved)
         model._last_obs = None  # the envs are fresh: learn() must reset them
         model.set_random_seed(episode_seed(cfg.seed, step))
         run.wall_before, run.eval_wall = float(state["wall_s"]), float(state["eval_wall_s"])
         keep_metrics_up_to(metrics_path, step)
         run.evals = read_metrics(metrics_path)
+        best = out / f"{BEST_NAME}.json"
+        if best.exists():
+            row = json.loads(best.read_text())
+            run.best = row if int(row["step"]) <= step else None  # (newer than the checkpoint: dropped)
     else:
         metrics_path.unlink(missing_ok=True)
-        model = _new_model(cfg, train_env, out / "tb")
+        for suffix in (".zip", ".json"):
+            (out / f"{BEST_NAME}{suffix}").unlink(missing_ok=True)
+        model = new_model(cfg, train_env, out / "tb")
         step = 0
+        (out / DEMOS_FILE).unlink(missing_ok=True)
+        if cfg.demo_episodes > 0:
+            write_json(out / DEMOS_FILE, _demonstrate(cfg, source, model, train_env, progress))
     run.marks(step)
     loop = _Loop(run)
     left = cfg.total_steps - model.num_timesteps
@@ -460,39 +417,90 @@ def _train(
         run.checkpoint(model, n)
     else:
         run.plot()
+    demos = json.loads((out / DEMOS_FILE).read_text()) if (out / DEMOS_FILE).exists() else {}
     meta = {
         "train_steps": n,
-        "train_wall_s": run.wall(),
+        "demo_steps": int(demos.get("demo_steps", 0)),
+        "demos": demos,
+        "train_wall_s": run.wall() + float(demos.get("wall_s", 0.0)),
         "eval_wall_s": run.eval_wall,
         "final": run.evals[-1],
         "curves": run.evals,
         "config": record,
         "versions": _versions(),
     }
+    meta["selected"] = run.best if cfg.select_best and run.best is not None else run.evals[-1]
     tmp = out / f"{POLICY_NAME}.tmp.zip"
-    model.save(tmp)
+    if cfg.select_best and run.best is not None:
+        shutil.copyfile(out / f"{BEST_NAME}.zip", tmp)
+    else:
+        model.save(tmp)
     os.replace(tmp, out / f"{POLICY_NAME}.zip")
     write_json(out / f"{POLICY_NAME}.json", meta)
     return meta
+
+
+PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    "residual": {
+        "td3": {
+            "demo_episodes": 300,
+            "demo_noise": 0.5,
+            "bc_steps": 0,
+            "critic_warmup": 20_000,
+            "learning_starts": 0,
+            "grip_closed_init": None,
+            "init_still": True,
+            "action_penalty": 1.0,
+        },
+        "env": {"id": "jigless/BlockPlaceResidual-v0", "config": {"weights": {"release": 1.0}}},
+    },
+    "direct": {
+        "td3": {"demo_episodes": 0, "learning_starts": 2_000},
+        "env": {"id": "jigless/BlockPlace-v0"},
+    },
+}
+"""``jigless train td3 --preset``: ``residual`` (the default and the shipped policy's: TD3 learns a bounded
+correction to the observation-only servo, ``jigless/BlockPlaceResidual-v0``; the critics first fitted on
+300 noisy servo episodes, the actor's corrections penalised, α_rel 1 — the correction cannot throw the
+block, and at 5 the cost preferred hovering above the goal to the servo's placements) or ``direct`` (the
+paper's: TD3 from scratch commands the arm, ``jigless/BlockPlace-v0``, α_rel 5 against throwing). A run's
+``--config`` file and options override the preset."""
+
+
+def preset(name: str) -> dict[str, dict[str, Any]]:
+    """A copy of :data:`PRESETS` ``[name]`` ({"td3": ..., "env": ...})."""
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}; valid: {', '.join(PRESETS)}")
+    return json.loads(json.dumps(PRESETS[name]))
+
+
+DEMOS_FILE = "demos.json"
+"""The run directory's record of its demonstrations (:func:`jigless.training.td3_demos.seed_run`)."""
+
+
+def _demonstrate(
+    cfg: TD3Config, source: EnvSource, model: TD3, envs: VecEnv, progress: TrainProgress | None
+) -> dict[str, Any]:
+    if source.demonstrator is None:
+        raise ConfigError("demo_episodes > 0, but these environments have no demonstrator; set it to 0")
+    phase = {"lr": _lr(model), "train_cost": None, "eval_cost": None, "steps_per_s": 0.0}
+    return seed_run(
+        model,
+        envs,
+        source.demonstrator,
+        episodes=cfg.demo_episodes,
+        noise_sigma=cfg.demo_noise,
+        bc_steps=cfg.bc_steps,
+        critic_warmup=cfg.critic_warmup,
+        batch_size=cfg.batch_size,
+        seed=episode_seed(cfg.seed, 10**6),
+        tick=None
+        if progress is None
+        else lambda k: progress(0, {**phase, "phase": f"demonstrations {k}/{cfg.demo_episodes}"}),
+    )
 
 
 def _versions() -> dict[str, str]:
     import stable_baselines3
 
     return {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__}
-
-
-def export_policy(run_dir: Path, dest: Path) -> tuple[Path, Path]:
-    """Copy a finished run's ``td3_blockplace.zip`` and ``.json`` into ``dest`` (the shipped weights:
-    ``src/jigless/weights``); returns the two paths."""
-    paths = []
-    for suffix in (".zip", ".json"):
-        src = run_dir / f"{POLICY_NAME}{suffix}"
-        if not src.exists():
-            raise ConfigError(f"{src} missing: the run in {run_dir} has not finished")
-        dest.mkdir(parents=True, exist_ok=True)
-        tmp = dest / f"{POLICY_NAME}.tmp{suffix}"
-        shutil.copyfile(src, tmp)
-        os.replace(tmp, dest / src.name)
-        paths.append(dest / src.name)
-    return paths[0], paths[1]
