@@ -1,4 +1,5 @@
-"""``jigless/BlockPlaceResidual-v0``: a zero correction is the servo, the correction is bounded, the
+"""``jigless/BlockPlaceResidual-v0``: a zero correction is the servo, the correction moves only the servo's
+goal and within its bounds, the
 environment keeps Gymnasium's contract; and the shipped TD3 placer respects the oracle wall from outside
 (the tracker blind, it fails; seeing, it places)."""
 
@@ -10,10 +11,17 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import jigless.envs  # noqa: F401 (registers the ids)
-from jigless.envs.block_place import ACTION_HIGH, ACTION_LOW, BlockPlaceConfig, BlockPlaceEnv, task_structures
-from jigless.envs.block_residual import OBS_DIM, BlockPlaceResidualEnv, combine
-from jigless.envs.block_servo import Servo
-from jigless.errors import ConfigError
+from jigless.envs.block_place import POS_SCALE, BlockPlaceConfig, BlockPlaceEnv, task_structures
+from jigless.envs.block_residual import (
+    ACTION_DIM,
+    OBS_DIM,
+    SHIFT_M,
+    TURN_DEG,
+    BlockPlaceResidualEnv,
+    corrected,
+)
+from jigless.envs.block_servo import SLICE_GOAL_POS, SLICE_GOAL_ROT, Servo, rot_log
+from jigless.envs.block_servo import rot_from_6d as _rot
 from jigless.sim.tracker import TrackerConfig
 
 DEV_SEED = 11
@@ -25,14 +33,22 @@ def structures() -> list:  # type: ignore[type-arg]
     return task_structures(12, DEV_SEED)
 
 
-def test_the_correction_is_bounded_and_stays_in_the_action_space() -> None:
-    base = np.array([0.9, -0.95, 0.0, 0.2, -0.1, 0.5, 1.0], dtype=np.float32)
-    for r in (np.ones(7), -np.ones(7), 5 * np.ones(7), np.zeros(7)):
-        a = combine(base, r, 0.3)
-        assert np.all(a >= ACTION_LOW) and np.all(a <= ACTION_HIGH)
-        span = ACTION_HIGH - ACTION_LOW
-        assert np.all(np.abs(a - base) <= 0.3 * span + 1e-6)
-    assert np.array_equal(combine(base, np.zeros(7), 0.3), base)
+def test_the_correction_moves_and_turns_only_the_servos_goal_within_its_bounds(
+    structures: list,  # type: ignore[type-arg]
+) -> None:
+    env = BlockPlaceEnv(structures, BlockPlaceConfig())
+    obs, _ = env.reset(seed=0, options={"structure": 0})
+    assert np.array_equal(corrected(obs, np.zeros(ACTION_DIM)), obs)
+    for c in (np.ones(ACTION_DIM), -np.ones(ACTION_DIM), 5 * np.ones(ACTION_DIM)):
+        moved = corrected(obs, c)
+        goal = moved[SLICE_GOAL_POS] / POS_SCALE - obs[SLICE_GOAL_POS] / POS_SCALE
+        assert np.allclose(goal, SHIFT_M * np.clip(c[:3], -1, 1), atol=1e-7)
+        r0, r1 = _rot(obs[SLICE_GOAL_ROT]), _rot(moved[SLICE_GOAL_ROT])
+        angle = np.degrees(np.linalg.norm(rot_log(r1 @ r0.T)))
+        assert angle == pytest.approx(np.sqrt(3) * TURN_DEG, rel=1e-4)
+        rest = np.ones(len(obs), dtype=bool)
+        rest[SLICE_GOAL_POS] = rest[SLICE_GOAL_ROT] = False
+        assert np.array_equal(moved[rest], obs[rest])
 
 
 def test_a_zero_correction_is_the_servo(structures: list) -> None:  # type: ignore[type-arg]
@@ -45,20 +61,16 @@ def test_a_zero_correction_is_the_servo(structures: list) -> None:  # type: igno
         assert aug.shape == (OBS_DIM,) and np.array_equal(aug[: len(obs)], obs)
         while True:
             obs, r1, t1, _, i1 = plain.step(servo(obs))
-            aug, r2, t2, _, i2 = res.step(np.zeros(7, dtype=np.float32))
+            aug, r2, t2, _, i2 = res.step(np.zeros(ACTION_DIM, dtype=np.float32))
             assert r1 == r2 and t1 == t2 and np.array_equal(aug[: len(obs)], obs)
             if t1:
                 break
         assert i1["final"] == i2["final"]
 
 
-def test_the_residual_environment_passes_check_env_and_refuses_a_bad_scale(
-    structures: list,  # type: ignore[type-arg]
-) -> None:
+def test_the_residual_environment_passes_check_env(structures: list) -> None:  # type: ignore[type-arg]
     env = gymnasium.make("jigless/BlockPlaceResidual-v0", structures=structures)
     check_env(env.unwrapped, skip_render_check=True)
-    with pytest.raises(ConfigError, match="scale"):
-        BlockPlaceResidualEnv(structures, scale=0.0)
 
 
 def _placer_errors(structures: list, blind: bool) -> list[float]:  # type: ignore[type-arg]

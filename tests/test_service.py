@@ -379,3 +379,24 @@ def _proc_state(pid: int) -> str:
         return Path(f"/proc/{pid}/status").read_text().split("State:")[1].split("\n")[0].lower()
     except (OSError, IndexError):
         return "zombie"
+
+
+def test_a_build_with_the_shipped_td3_placer_completes(tmp_path: Path) -> None:
+    """Issue 19's learned placer: the shipped residual TD3 policy places through the bridge's build."""
+    from jigless.service.placers import WEIGHTS_DIR
+
+    assert (WEIGHTS_DIR / "td3_blockplace.zip").is_file()  # shipped (skills/weights.py MAKERS)
+    s = Server(
+        ServiceSettings(TOKEN, tmp_path / "jobs.sqlite", weights_dir=WEIGHTS_DIR, workers=1, max_queued=1)
+    )
+    try:
+        with Bridge(s.url, TOKEN) as b:
+            job = b.build(sl_pairs(1), placer="td3", seed=3)
+            assert job["placer"] == "td3"
+            events = list(b.events(job["id"]))
+            assert events[-1]["kind"] == "end" and events[-1]["data"]["state"] == "completed"
+            placed = events[1]["data"]
+            assert placed["simulated"] and math.isfinite(placed["position_error_mm"])
+            assert b.costs(sl_pairs(1))["success_probability"] is not None
+    finally:
+        s.stop()

@@ -91,7 +91,9 @@ class ZeroResidual:
     def predict(self, observation: Any, *, deterministic: bool = True) -> tuple[Any, None]:
         import numpy as np
 
-        return np.zeros((len(observation), 7), dtype=np.float32), None
+        from jigless.envs.block_residual import ACTION_DIM
+
+        return np.zeros((len(observation), ACTION_DIM), dtype=np.float32), None
 
 
 def _total(o: Seed002Options) -> int | None:

@@ -47,10 +47,10 @@ APPROACH_TOL_M = 0.01
 ALIGN_DEG = 1.5
 """... and its orientation error below this [°]; then it descends."""
 
-_SLICE_BLOCK_POS = slice(33, 36)
-_SLICE_BLOCK_ROT = slice(36, 42)
-_SLICE_GOAL_POS = slice(44, 47)
-_SLICE_GOAL_ROT = slice(47, 53)
+SLICE_BLOCK_POS = slice(33, 36)
+SLICE_BLOCK_ROT = slice(36, 42)
+SLICE_GOAL_POS = slice(44, 47)
+SLICE_GOAL_ROT = slice(47, 53)
 """Where the tracked second block and its goal lie in the observation (:mod:`jigless.envs.block_place`)."""
 
 
@@ -100,14 +100,14 @@ class Servo:
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)
         mujoco.mj_jacSite(self.model, self.data, self._jp, self._jr, self.site)
-        block = o[_SLICE_BLOCK_POS] / POS_SCALE + self.centre
-        goal = o[_SLICE_GOAL_POS] / POS_SCALE + self.centre
+        block = o[SLICE_BLOCK_POS] / POS_SCALE + self.centre
+        goal = o[SLICE_GOAL_POS] / POS_SCALE + self.centre
         err = goal - block
         if self.released or np.linalg.norm(err) < RELEASE_M:
             self.released = True
             v, w, grip = np.array([0.0, 0.0, BACK_OFF_M_S]), np.zeros(3), 0.0
         else:
-            r_block, r_goal = rot_from_6d(o[_SLICE_BLOCK_ROT]), rot_from_6d(o[_SLICE_GOAL_ROT])
+            r_block, r_goal = rot_from_6d(o[SLICE_BLOCK_ROT]), rot_from_6d(o[SLICE_GOAL_ROT])
             rot_err = rot_log(r_goal @ r_block.T)
             if not self.descending:
                 err = err + np.array([0.0, 0.0, APPROACH_M])
@@ -123,4 +123,16 @@ class Servo:
         return np.append(np.clip(qd, -1.0, 1.0), grip).astype(np.float32)
 
 
-__all__ = ["ALIGN_DEG", "ALIGN_M", "APPROACH_M", "RELEASE_M", "Servo", "rot_from_6d", "rot_log"]
+__all__ = [
+    "ALIGN_DEG",
+    "ALIGN_M",
+    "APPROACH_M",
+    "RELEASE_M",
+    "SLICE_BLOCK_POS",
+    "SLICE_BLOCK_ROT",
+    "SLICE_GOAL_POS",
+    "SLICE_GOAL_ROT",
+    "Servo",
+    "rot_from_6d",
+    "rot_log",
+]

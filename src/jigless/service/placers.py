@@ -126,15 +126,16 @@ def trained_config(weights_dir: Path = WEIGHTS_DIR) -> BlockPlaceConfig:
 
 
 def success_rate(weights_dir: Path = WEIGHTS_DIR) -> tuple[float | None, str]:
-    """The TD3 placer's success rate at 8 mm on its held-out evaluation structures, from the shipped record
-    ``<weights>/td3_blockplace.json`` (``final.success_rate_8mm``), and a note on where it comes from (or
-    why there is none)."""
+    """The TD3 placer's success rate at 8 mm on the validation structures of its training, from the shipped
+    record ``<weights>/td3_blockplace.json`` (``selected.success_rate_8mm``: the evaluation of the policy
+    shipped; ``final`` in records older than the selection), and a note on where it comes from (or why
+    there is none)."""
     path = weights_dir / f"{TD3_NAME}.json"
     if not path.is_file():
         return None, f"no shipped TD3 evaluation record ({path.name}): the TD3 placer is not shipped yet"
     try:
         record: Any = json.loads(path.read_text())
-        final = record["final"]
+        final = record.get("selected") or record["final"]
         rate = float(final["success_rate_8mm"])
         episodes = int(final.get("episodes", 0))
         steps = int(record.get("train_steps", 0))
@@ -143,7 +144,7 @@ def success_rate(weights_dir: Path = WEIGHTS_DIR) -> tuple[float | None, str]:
     if not (math.isfinite(rate) and 0.0 <= rate <= 1.0):
         return None, f"the TD3 evaluation record {path.name} holds an invalid success rate {rate}"
     return rate, (
-        f"TD3 placer ({steps} training steps): {rate:.3f} of {episodes} held-out episodes within 8 mm "
+        f"TD3 placer ({steps} training steps): {rate:.3f} of {episodes} validation episodes within 8 mm "
         "(td3_blockplace.json)"
     )
 

@@ -71,12 +71,13 @@ def collect(
 ) -> Demos:
     """Run ``episodes`` demonstrator episodes on ``envs`` (the run's training envs, freshly reset), adding
     each transition to ``model``'s replay buffer; noise N(0, ``noise_sigma``) is added to the executed
-    joint commands (the last action component, the gripper, is executed as commanded). ``tick(done)``
-    after each episode."""
+    actions (but for a last component ranging over [0, 1], the block placer's gripper, executed as
+    commanded). ``tick(done)`` after each episode."""
     if episodes < 1:
         raise ConfigError(f"demonstrations need at least one episode, got {episodes}")
     n = envs.num_envs
     low, high = envs.action_space.low, envs.action_space.high  # type: ignore[attr-defined]
+    noisy = len(low) - 1 if (low[-1], high[-1]) == (0.0, 1.0) else len(low)
     ctrls = [demonstrator() for _ in range(n)]
     pending: list[list[tuple[NDArray[np.float32], NDArray[np.float32]]]] = [[] for _ in range(n)]
     kept_obs: list[NDArray[np.float32]] = []
@@ -90,7 +91,7 @@ def collect(
     while done_eps < episodes:
         clean = np.stack([np.asarray(ctrls[k](obs[k]), dtype=np.float32) for k in range(n)])
         act = clean.copy()
-        act[:, :-1] += rng.normal(0.0, noise_sigma, size=act[:, :-1].shape).astype(np.float32)
+        act[:, :noisy] += rng.normal(0.0, noise_sigma, size=act[:, :noisy].shape).astype(np.float32)
         act = np.clip(act, low, high)
         stepped, rewards, dones, infos = envs.step(act)
         new_obs = typing.cast(NDArray[np.float32], stepped)
