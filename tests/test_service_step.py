@@ -139,3 +139,72 @@ def test_uploads_need_the_token_and_respect_the_body_limit(http: httpx.Client) -
     for size in (BODY_LIMIT + 1, 3 * BODY_LIMIT):  # the server drains the rest, so the client reads the 413
         r = http.post("/v1/blocks/from-step", content=b"x" * size, headers=STEP)
         assert r.status_code == 413 and f"limit {BODY_LIMIT} bytes" in r.json()["error"]
+
+
+def test_a_structure_refers_to_an_upload_by_its_id_in_any_units(
+    http: httpx.Client, files: dict[str, bytes]
+) -> None:
+    """Issue 19: a block that references an uploaded STEP solid settles as the mesh block it stands for."""
+    import hashlib
+
+    up = http.post("/v1/blocks/from-step?on_table=true", content=files["module"], headers=STEP).json()
+    assert up["upload"] == hashlib.sha256(files["module"]).hexdigest()
+    mesh_block = up["structure"]["blocks"][0]
+    frame = mesh_block["frame"]
+    ref = {"kind": "step", "upload": up["upload"], "solid": 0, "frame": frame}
+    by_mesh = http.post("/v1/structures/check", json={"structure": up["structure"]}).json()
+    by_ref = http.post("/v1/structures/check", json={"structure": {"units": "mm", "blocks": [ref]}})
+    assert by_ref.status_code == 200, by_ref.text
+    assert by_ref.json()["blocks"] == by_mesh["blocks"] and by_ref.json()["stable"]
+    # the same reference in metres (the upload was in mm): the mesh is scaled to the structure's units
+    metres = {**ref, "frame": {**frame, "point": [c / 1000 for c in frame["point"]]}}
+    in_m = http.post("/v1/structures/check", json={"structure": {"units": "m", "blocks": [metres]}}).json()
+    assert in_m["stable"] and in_m["blocks"][0]["displacement_mm"] == pytest.approx(
+        by_mesh["blocks"][0]["displacement_mm"], abs=1e-3
+    )
+    # two references to one solid, stacked: the plan and the costs take them too
+    top = {
+        **ref,
+        "frame": {**frame, "point": [frame["point"][0], frame["point"][1], frame["point"][2] + 24]},
+    }  # (24 mm tall)
+    stack = {"units": "mm", "blocks": [ref, top]}
+    plan = http.post("/v1/structures/plan", json={"structure": stack})
+    assert plan.status_code == 200 and plan.json()["sequence"] == [0, 1], plan.text
+    assert http.post("/v1/costs", json={"structure": stack}).json()["stable"]
+
+
+def test_a_reference_to_an_unknown_upload_or_solid_is_one_422_line(http: httpx.Client) -> None:
+    frame = {"point": [0.0, 0.0, 12.0], "xaxis": [1.0, 0.0, 0.0], "yaxis": [0.0, 1.0, 0.0]}
+    ref = {"kind": "step", "upload": "0" * 64, "solid": 0, "frame": frame}
+    r = http.post("/v1/structures/check", json={"structure": {"blocks": [ref]}})
+    assert r.status_code == 422 and "which this service does not hold" in r.json()["error"], r.text
+    bad = http.post("/v1/structures/check", json={"structure": {"blocks": [{**ref, "upload": "xyz"}]}})
+    assert bad.status_code == 422 and "upload" in bad.json()["error"]
+    box = {"kind": "box", "box": {"frame": frame, "xsize": 50.0, "ysize": 50.0, "zsize": 24.0}}
+    up = http.post("/v1/blocks/from-step", content=b"", headers=STEP)  # (nothing stored for a bad file)
+    assert up.status_code == 422
+    known = http.get("/openapi.json").json()
+    assert "StepRefBlock" in known["components"]["schemas"]
+    assert http.post("/v1/structures/check", json={"structure": {"blocks": [box]}}).status_code == 200
+
+
+def test_a_reference_past_the_uploads_last_solid_is_refused(
+    http: httpx.Client, files: dict[str, bytes]
+) -> None:
+    up = http.post("/v1/blocks/from-step", content=files["sl"], headers=STEP).json()
+    frame = up["structure"]["blocks"][0]["frame"]
+    ref = {"kind": "step", "upload": up["upload"], "solid": 1, "frame": frame}
+    r = http.post("/v1/structures/check", json={"structure": {"blocks": [ref]}})
+    assert r.status_code == 422 and "solid 1 of an upload with 1 solids" in r.json()["error"], r.text
+
+
+def test_the_upload_store_keeps_the_latest_and_is_bounded() -> None:
+    from jigless.service.uploads import Uploads
+
+    store = Uploads(capacity=2)
+    for k in ("a", "b", "c"):
+        store.put(k, object())  # type: ignore[arg-type]
+    assert len(store) == 2 and store.get("a") is None and store.get("c") is not None
+    store.get("b")  # used: "c" is now the oldest
+    store.put("d", object())  # type: ignore[arg-type]
+    assert store.get("c") is None and store.get("b") is not None

@@ -203,10 +203,17 @@ def tables(summary: dict[str, Any], _o: Seed002Options) -> list[Any]:
 
 
 def headline(summary: dict[str, Any], _o: Seed002Options) -> str:
+    servo = summary["sets"].get("servo_held_out")
+    alone = (
+        ""
+        if servo is None
+        else f"; the servo alone {servo['position_error_mm_mean']:.1f} mm, {pct(servo['success_rate_8mm'])}"
+    )
     return (
         f"held-out seed {summary['seed']}: position error {summary['position_error_mm_mean']:.1f} mm mean "
         f"(p95 {summary['position_error_mm_p95']:.1f}), {pct(summary['success_rate_8mm'])} within 8 mm, "
-        f"after {summary['train_steps']} steps (paper: ≈ 8 mm after 12 M)"
+        f"first block moved {summary['first_block_displacement_mm_mean']:.2f} mm, after "
+        f"{summary['train_steps']} steps (paper: ≈ 8 mm after 12 M){alone}"
     )
 
 

@@ -9,7 +9,8 @@ sequence to build it, cost measures for an optimiser, and builds that stream the
 * `POST /v1/structures/plan`: a bottom-up sequence, each step's partial structure stable, and whether the
   UR5e reaches each block.
 * `POST /v1/costs`: stability margin, displacements, build time, the TD3 placer's success probability.
-* `POST /v1/blocks/from-step`: a STEP file (the raw body) → its solids as COMPAS mesh blocks.
+* `POST /v1/blocks/from-step`: a STEP file (the raw body) → its solids as COMPAS mesh blocks, and the
+  upload's id, by which a structure's ``{"kind": "step"}`` blocks refer to them (``service/uploads.py``).
 * `POST /v1/builds`: start a build job (202); `GET /v1/builds` lists the jobs.
 * `GET /v1/builds/{id}`: a job's status; `DELETE /v1/builds/{id}` cancels it.
 * `GET /v1/builds/{id}/events`: server-sent events, one `step` per step, then `end`.
@@ -26,7 +27,7 @@ import asyncio
 import json
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeVar
 
 from fastapi import APIRouter, Body, Depends, FastAPI, Header, HTTPException, Query, Request
 from fastapi import Path as PathParam
@@ -55,6 +56,7 @@ from jigless.service.schemas import BuildRequest, CheckRequest, CostsRequest, Pl
 from jigless.service.settings import ServiceSettings
 from jigless.service.step_upload import StepBlocks, blocks_from_step
 from jigless.service.store import FINAL_STATES, Job, JobStore
+from jigless.service.uploads import Uploads, resolve, upload_id
 
 SSE_POLL_S = 0.1
 """How often an event stream looks for new events [s]."""
@@ -63,6 +65,8 @@ SSE_KEEPALIVE_S = 15.0
 JOB_ID = r"^[0-9a-f]{32}$"
 """A job id: 32 hexadecimal digits."""
 JobId = Annotated[str, PathParam(pattern=JOB_ID, description="the job id")]
+_R = TypeVar("_R", CheckRequest, PlanRequest, CostsRequest)
+
 STEP_MEDIA_TYPES = ("application/step", "model/step", "application/octet-stream")
 """The media types a STEP upload may be declared as (the bytes are checked, whatever it says)."""
 _STEP_BODY = {
@@ -150,6 +154,11 @@ def create_app(settings: ServiceSettings) -> FastAPI:
 
     v1 = APIRouter(prefix="/v1", dependencies=[Depends(bearer_guard(settings.token))])
 
+    uploads = Uploads()
+
+    def _resolved(req: _R) -> _R:
+        return req.model_copy(update={"structure": resolve(req.structure, uploads)})
+
     def simulate(fn: Any, *args: Any) -> Any:
         with gate.slot():
             return fn(*args)
@@ -163,7 +172,7 @@ def create_app(settings: ServiceSettings) -> FastAPI:
     def check(req: Annotated[CheckRequest, Body(openapi_examples=examples.CHECK)]) -> CheckResponse:
         """Settle the structure on a table in MuJoCo and report every block (``stable``: each moved less
         than 0.5 mm and turned less than 1°). Mesh blocks collide as their convex hulls."""
-        result: CheckResponse = simulate(compute.check, req)
+        result: CheckResponse = simulate(compute.check, _resolved(req))
         return result
 
     @v1.post(
@@ -175,7 +184,7 @@ def create_app(settings: ServiceSettings) -> FastAPI:
     def plan(req: Annotated[PlanRequest, Body(openapi_examples=examples.PLAN)]) -> PlanResponse:
         """A bottom-up assembly sequence: each block once its supports are placed and the partial structure
         with it settles stably; per step, whether the UR5e reaches a top-down grasp of the block."""
-        result: PlanResponse = simulate(compute.plan_structure, req)
+        result: PlanResponse = simulate(compute.plan_structure, _resolved(req))
         return result
 
     @v1.post(
@@ -184,7 +193,7 @@ def create_app(settings: ServiceSettings) -> FastAPI:
     def costs(req: Annotated[CostsRequest, Body(openapi_examples=examples.COSTS)]) -> CostsResponse:
         """Cost measures for an optimiser: stability margin, displacements, build time, success
         probability."""
-        result: CostsResponse = simulate(compute.costs, req, settings.weights_dir)
+        result: CostsResponse = simulate(compute.costs, _resolved(req), settings.weights_dir)
         return result
 
     @v1.post(
@@ -208,7 +217,9 @@ def create_app(settings: ServiceSettings) -> FastAPI:
         part is concave). A file that cannot be read is one 422 line."""
         data = await request.body()
         result: StepBlocks = await run_in_threadpool(simulate, blocks_from_step, data, units, on_table)
-        return result
+        key = upload_id(data)
+        uploads.put(key, result)
+        return result.model_copy(update={"upload": key})
 
     @v1.post(
         "/builds",

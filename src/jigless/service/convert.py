@@ -65,9 +65,10 @@ def to_sim_blocks(s: StructureIn) -> list[SimBlock]:
     """The structure's blocks in SI units, in their order.
 
     Raises:
-        ConfigError: a library block's clearance is not below its cell size.
+        ConfigError: a library block's clearance is not below its cell size, or a block still refers to an
+            upload (:func:`jigless.service.uploads.resolve` swaps them in first).
     """
-    from jigless.service.schemas import BoxBlock, MeshBlock
+    from jigless.service.schemas import BoxBlock, MeshBlock, StepRefBlock
 
     k = unit_m(s.units)
     out: list[SimBlock] = []
@@ -80,6 +81,8 @@ def to_sim_blocks(s: StructureIn) -> list[SimBlock]:
         elif isinstance(b, MeshBlock):
             verts = tuple((v.x * k, v.y * k, v.z * k) for v in b.mesh.vertex.values())
             shape, pose = HullShape(verts), frame_to_pose(b.frame, k)
+        elif isinstance(b, StepRefBlock):
+            raise ConfigError(f"block {i} refers to upload {b.upload[:12]}…, which was not resolved")
         else:
             clearance = None if b.clearance is None else b.clearance * k
             shape, pose = LibraryShape(b.name, clearance), frame_to_pose(b.frame, k)
@@ -98,8 +101,10 @@ def check_bounds(s: StructureIn) -> None:
     Raises:
         ValueError: the first violation, naming the block (pydantic turns it into a 422 line).
     """
-    from jigless.service.schemas import MAX_COORD_M, MAX_SIZE_M, MIN_SIZE_M
+    from jigless.service.schemas import MAX_COORD_M, MAX_SIZE_M, MIN_SIZE_M, StepRefBlock
 
+    if any(isinstance(b, StepRefBlock) for b in s.blocks):
+        return  # (checked once the uploads are swapped in: jigless.service.uploads.resolve)
     try:
         blocks = to_sim_blocks(s)
     except ConfigError as e:

@@ -165,7 +165,22 @@ class LibraryBlock(Strict):
         return v
 
 
-BlockIn = Annotated[BoxBlock | MeshBlock | LibraryBlock, Field(discriminator="kind")]
+class StepRefBlock(Strict):
+    """A solid of a STEP file uploaded to ``POST /v1/blocks/from-step`` (its answer's ``upload``), posed by
+    ``frame`` (the solid's bounding-box centre, the file's axes, as that answer's mesh block): the service
+    swaps in the upload's mesh block, scaled to this structure's units. Uploads are kept in memory for the
+    :data:`jigless.service.uploads.MAX_UPLOADS` latest files; an unknown ``upload`` is one 422 line."""
+
+    kind: Literal["step"]
+    upload: str = Field(pattern=r"^[0-9a-f]{64}$", description="the upload's id (the file's SHA-256)")
+    solid: int = Field(ge=0, lt=MAX_BLOCKS, description="the solid's index in the upload's blocks")
+    frame: FrameData
+    density_kg_m3: Finite | None = Field(
+        default=None, ge=MIN_DENSITY, le=MAX_DENSITY, description="[kg/m³]; default the upload's"
+    )
+
+
+BlockIn = Annotated[BoxBlock | MeshBlock | LibraryBlock | StepRefBlock, Field(discriminator="kind")]
 
 
 class StructureIn(Strict):

@@ -74,6 +74,11 @@ class StepBlocks(BaseModel):
     structure: StructureIn
     parts: list[StepPart]
     file_units: str = Field(description="the length unit the file declares (converted on reading)")
+    upload: str | None = Field(
+        default=None,
+        description="the upload's id (the file's SHA-256): a structure block {'kind': 'step', 'upload': "
+        "…, 'solid': k, 'frame': …} refers to solid k of this file",
+    )
 
 
 def _weld(vertices: NDArray[np.float64], faces: NDArray[np.int32]) -> tuple[NDArray[Any], NDArray[Any]]:

@@ -25,6 +25,7 @@ from jigless.sim.config import CameraConfig, GripperConfig
 from jigless.sim.contacts import Bit, geom_class
 from jigless.sim.gripper import add_gripper
 from jigless.sim.robots import ROBOTS
+from jigless.sim.structures import perturb_positions
 
 BLOCK_NAMES = ("block_a", "block_b")
 """Body names: the first block (on the table) and the second (in the gripper)."""
@@ -132,13 +133,16 @@ class BlockCell:
         self.block_qadr = np.array([m.jnt_qposadr[m.body_jntadr[b]] for b in self.block_body])
         self.block_dofadr = np.array([m.jnt_dofadr[m.body_jntadr[b]] for b in self.block_body])
         self.box_centres, self.box_halves = centres, halves
+        self._resets = 0  # (each set_state's perturbation draw, under $JIGLESS_PERTURB)
         self._jac = np.zeros((6, m.nv))
         self._v6 = np.zeros(6)
 
     # ---- state ---------------------------------------------------------------------------------------
     def set_state(self, q: NDArray[np.float64], blocks: tuple[Pose, Pose], finger_width_m: float) -> None:
         """The arm at joint angles ``q`` [rad] at rest (its targets there), the blocks at their world poses,
-        the jaws closed onto ``finger_width_m`` [m] with a touch of preload and commanded fully closed."""
+        the jaws closed onto ``finger_width_m`` [m] with a touch of preload and commanded fully closed
+        (under ``$JIGLESS_PERTURB`` the blocks' positions and the joints moved by ~1e-9,
+        :func:`jigless.sim.structures.perturb_positions`)."""
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[self.arm_qadr] = q
@@ -146,6 +150,9 @@ class BlockCell:
         for adr, pose in zip(self.block_qadr, blocks, strict=True):
             d.qpos[adr : adr + 3] = pose.position
             d.qpos[adr + 3 : adr + 7] = pose.quat
+        moved = [*(int(a) + i for a in self.block_qadr for i in range(3)), *map(int, self.arm_qadr)]
+        perturb_positions(d.qpos, moved, [self._resets])
+        self._resets += 1
         travel = max(0.0, self.half_open - 0.5 * finger_width_m)
         d.qpos[self.finger_qadr] = travel - 2e-4
         d.ctrl[self.grip_act] = self.half_open

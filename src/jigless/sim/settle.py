@@ -47,6 +47,7 @@ from jigless.sim.structures import (
     STABLE_TURN_DEG,
     TIMESTEP_S,
     hull_margin,
+    perturb_positions,
 )
 
 SUPPORT_GAP_M = 1e-3
@@ -386,6 +387,8 @@ def settle(blocks: Sequence[SimBlock], cfg: SettleConfig | None = None) -> Settl
     sc = support_contacts(m, d, blocks, c.support_gap_m)
     margins, margin = _margins(sc)
     _place(m, d, blocks)
+    adrs = [int(m.jnt_qposadr[m.body_jntadr[k + 1]]) for k in range(len(blocks))]
+    perturb_positions(d.qpos, [a + i for a in adrs for i in range(3)], [len(blocks)])
     mujoco.mj_forward(m, d)
     mujoco.mj_step(m, d, nstep=max(1, round(c.settle_s / m.opt.timestep)))
     n = len(blocks)

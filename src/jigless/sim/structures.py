@@ -170,6 +170,19 @@ def settles(a: Block, b: Block, p: Placement, *, settle_s: float = SETTLE_S) -> 
     return _settles(a, b, p, float(settle_s))
 
 
+def perturb_positions(qpos: NDArray[np.float64], index: Sequence[int], key: Iterable[int]) -> None:
+    """Under ``$JIGLESS_PERTURB`` = k (:data:`PERTURB_ENV`), add N(0, :data:`PERTURB_SCALE`) to
+    ``qpos[index]``, drawn from the seed (k, *key); otherwise do nothing (DESIGN.md principle 8: a result
+    of one floating-point path fails under some k). For the block-placing models, which are not a
+    :class:`jigless.sim.world.World`; the caller runs the forward pass."""
+    k = os.environ.get(PERTURB_ENV, "")
+    if not k:
+        return
+    rng = np.random.default_rng([int(k), *(int(x) for x in key)])
+    idx = np.asarray(index, dtype=np.int64)
+    qpos[idx] += rng.normal(0.0, PERTURB_SCALE, len(idx))
+
+
 @lru_cache(maxsize=4096)
 def _settles(a: Block, b: Block, p: Placement, settle_s: float) -> bool:
     m, d = _model(a, b)
@@ -177,10 +190,7 @@ def _settles(a: Block, b: Block, p: Placement, settle_s: float) -> bool:
     mujoco.mj_resetData(m, d)
     d.qpos[0:3], d.qpos[3:7] = pa.position, pa.quat
     d.qpos[7:10], d.qpos[10:14] = pb.position, pb.quat
-    k = os.environ.get(PERTURB_ENV, "")
-    if k:  # DESIGN.md principle 8: a result of one floating-point path fails under some k
-        rng = np.random.default_rng([int(k), *p.matrix.ravel() + 1, *np.array(p.offset_cells) + 1000])
-        d.qpos[[0, 1, 2, 7, 8, 9]] += rng.normal(0.0, PERTURB_SCALE, 6)
+    perturb_positions(d.qpos, [0, 1, 2, 7, 8, 9], [*p.matrix.ravel() + 1, *np.array(p.offset_cells) + 1000])
     mujoco.mj_forward(m, d)
     mujoco.mj_step(m, d, nstep=max(1, round(settle_s / m.opt.timestep)))
     if not np.all(np.isfinite(d.qpos)):
