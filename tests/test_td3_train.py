@@ -334,3 +334,20 @@ def test_a_short_td3_run_lowers_the_cost_on_the_8mm_block_placing_task(tmp_path)
     untrained, final = meta["curves"][0], meta["curves"][-1]
     assert final["pose_cost_mean"] < untrained["pose_cost_mean"] - 0.05, (untrained, final)
     assert final["position_error_mm_mean"] < untrained["position_error_mm_mean"], (untrained, final)
+
+
+def test_bench_seed002_evaluates_the_shipped_policy_and_the_servo_on_both_sets(tmp_path):
+    from jigless.cli import main
+
+    out = tmp_path / "b"
+    try:
+        main(["bench", "seed002", "--episodes", "4", "--seed", "7", "--out", str(out)])
+    except SystemExit as ex:
+        assert ex.code in (0, None)
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["sets"]) == {"test", "held_out", "servo_held_out"}
+    assert all(summary["sets"][k]["episodes"] == 4 for k in summary["sets"])
+    assert summary["position_error_mm_mean"] == summary["sets"]["held_out"]["position_error_mm_mean"]
+    rows = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
+    assert len(rows) == 12 and {r["set"] for r in rows} == set(summary["sets"])
+    assert "the servo alone" in (out / "results.md").read_text()

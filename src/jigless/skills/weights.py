@@ -15,6 +15,7 @@ MAKERS = {
     "place.pt": "train place",
     "stn.pt": "train stn",
     "ca_assembly.json": "train pkb",
+    "td3_blockplace.zip": "train td3",
 }
 """The command that makes each shipped file."""
 
