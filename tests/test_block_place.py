@@ -75,40 +75,32 @@ def test_spawn_distribution(structures: list) -> None:  # type: ignore[type-arg]
     assert np.ptp(np.array(grasp), axis=0).max() > 0.01  # the grasp moves along the ridges
 
 
-def _servo_errors(structures: list, blind: bool) -> list[float]:  # type: ignore[type-arg]
+def _servo_finals(structures: list, blind: bool, episodes: range) -> list[dict]:  # type: ignore[type-arg]
+    """The servo's ``info["final"]`` on structure i, seed i, for each i of ``episodes``."""
     env = BlockPlaceEnv(structures, BlockPlaceConfig(tracker=TrackerConfig(blind=blind)))
-    errs = []
-    for i in range(6):
+    finals = []
+    for i in episodes:
         servo = Servo()
         obs, _ = env.reset(seed=i, options={"structure": i})
         for _ in range(env.cfg.steps):
             obs, _, term, trunc, info = env.step(servo(obs))
             if term or trunc:
                 break
-        errs.append(info["final"]["position_error_m"])
-    return errs
+        finals.append(info["final"])
+    return finals
 
 
 def test_oracle_wall_a_servo_on_the_observation_places_seeing_and_fails_blind(
     structures: list,  # type: ignore[type-arg]
 ) -> None:
-    seeing = _servo_errors(structures, blind=False)
-    blind = _servo_errors(structures, blind=True)
+    seeing = [f["position_error_m"] for f in _servo_finals(structures, False, range(6))]
+    blind = [f["position_error_m"] for f in _servo_finals(structures, True, range(6))]
     assert np.median(seeing) < 0.008, seeing
     assert min(blind) > 0.02, blind
 
 
 def test_the_servo_leaves_the_first_block_where_it_lies(structures: list) -> None:  # type: ignore[type-arg]
-    env = BlockPlaceEnv(structures, BlockPlaceConfig())
-    moved = []
-    for i in range(6, 12):
-        servo = Servo()
-        obs, _ = env.reset(seed=i, options={"structure": i})
-        for _ in range(env.cfg.steps):
-            obs, _, term, trunc, info = env.step(servo(obs))
-            if term or trunc:
-                break
-        moved.append(info["final"]["first_block_displacement_m"])
+    moved = [f["first_block_displacement_m"] for f in _servo_finals(structures, False, range(6, 12))]
     assert np.median(moved) < 0.002, moved
 
 
