@@ -12,6 +12,7 @@ the environment's reward, the tracker's input and the evaluation read their pose
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass
 
 import mujoco
@@ -133,7 +134,6 @@ class BlockCell:
         self.block_qadr = np.array([m.jnt_qposadr[m.body_jntadr[b]] for b in self.block_body])
         self.block_dofadr = np.array([m.jnt_dofadr[m.body_jntadr[b]] for b in self.block_body])
         self.box_centres, self.box_halves = centres, halves
-        self._resets = 0  # (each set_state's perturbation draw, under $JIGLESS_PERTURB)
         self._jac = np.zeros((6, m.nv))
         self._v6 = np.zeros(6)
 
@@ -151,8 +151,8 @@ class BlockCell:
             d.qpos[adr : adr + 3] = pose.position
             d.qpos[adr + 3 : adr + 7] = pose.quat
         moved = [*(int(a) + i for a in self.block_qadr for i in range(3)), *map(int, self.arm_qadr)]
-        perturb_positions(d.qpos, moved, [self._resets])
-        self._resets += 1
+        # keyed by the state itself: the same state (a seeded reset) gets the same perturbation
+        perturb_positions(d.qpos, moved, [zlib.crc32(np.asarray(d.qpos[moved]).tobytes())])
         travel = max(0.0, self.half_open - 0.5 * finger_width_m)
         d.qpos[self.finger_qadr] = travel - 2e-4
         d.ctrl[self.grip_act] = self.half_open
