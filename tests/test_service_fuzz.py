@@ -38,8 +38,8 @@ def test_generated_requests_get_no_server_error_and_no_undeclared_response(serve
     # Schema cannot say: zero or parallel frame axes, blocks under 1 mm or beyond 10 m, faces naming
     # vertices a mesh lacks, bytes that are not a STEP file. Any other failure code fails this test.
     assert set(s["tolerated"]) <= set(TOLERATED)
-    # Schemathesis's own limit (upstream, also in the bench's runs): in negative mode it cannot always build an
-    # invalid array of the structure's discriminated blocks ("Cannot generate an array with 1 demanded
+    # Schemathesis's own limit (upstream, also in the bench's runs): in negative mode it cannot always build
+    # an invalid array of the structure's discriminated blocks ("Cannot generate an array with 1 demanded
     # elements"); those operations' positive cases still run (below). Any other generation error fails.
     upstream = "Cannot generate an array with 1 demanded elements"
     assert [e for e in s["generation_errors"] if upstream not in e] == [], s["generation_errors"]
