@@ -91,9 +91,9 @@ class ZeroResidual:
     def predict(self, observation: Any, *, deterministic: bool = True) -> tuple[Any, None]:
         import numpy as np
 
-        from jigless.envs.block_residual import ACTION_DIM
+        from jigless.envs.block_residual import zero_correction
 
-        return np.zeros((len(observation), ACTION_DIM), dtype=np.float32), None
+        return np.stack([zero_correction(o) for o in observation]), None
 
 
 def _total(o: Seed002Options) -> int | None:

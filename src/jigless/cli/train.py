@@ -247,13 +247,14 @@ def train_td3_cmd(
 
     from jigless.errors import ConfigError
     from jigless.training import td3_eval as e
+    from jigless.training import td3_presets
     from jigless.training import td3_train as t
 
     record: dict[str, Any] = {}
     if resume and (out_dir / "config.json").exists():
         record = json.loads((out_dir / "config.json").read_text())
     else:
-        base = t.preset(preset)
+        base = td3_presets.preset(preset)
         given_file = json.loads(config.read_text()) if config is not None else {}
         if set(given_file) - {"td3", "env"}:
             bad = sorted(set(given_file) - {"td3", "env"})
