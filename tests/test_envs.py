@@ -20,7 +20,7 @@ def test_every_registered_environment_passes_the_checker_seeds_and_rewards_in_ra
     env = gymnasium.make(env_id)
     try:
         check_env(env.unwrapped, skip_render_check=True)
-        assert isinstance(env.observation_space, gymnasium.spaces.Box)
+        assert isinstance(env.observation_space, gymnasium.spaces.Box | gymnasium.spaces.Dict)
         first, _ = env.reset(seed=11)
         assert env.observation_space.contains(first)
         lo, hi = env.unwrapped.reward_range
@@ -33,7 +33,13 @@ def test_every_registered_environment_passes_the_checker_seeds_and_rewards_in_ra
         env.close()
     again = gymnasium.make(env_id)  # a fresh environment, the same seed: the same first observation
     try:
-        np.testing.assert_array_equal(again.reset(seed=11)[0], first)
+        second = again.reset(seed=11)[0]
+        if isinstance(first, dict):
+            assert first.keys() == second.keys()
+            for k in first:
+                np.testing.assert_array_equal(second[k], first[k])
+        else:
+            np.testing.assert_array_equal(second, first)
     finally:
         again.close()
 

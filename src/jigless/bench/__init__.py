@@ -21,6 +21,7 @@ BENCHES: dict[str, str] = {
     "seed000": "jigless.bench.seed000",
     "seed001": "jigless.bench.seed001",
     "seed002": "jigless.bench.seed002",
+    "seed002-tactile": "jigless.bench.seed002_tactile",
     "seed003": "jigless.bench.seed003",
     "seed004": "jigless.bench.seed004",
     "sim-speed": "jigless.bench.sim_speed",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 from typing import Annotated, Any
@@ -307,3 +308,56 @@ def train_td3_cmd(
     if export is not None:
         where += f"; exported to {t.export_policy(out_dir, export)[0]}"
     out.print(f"{meta['train_steps']} steps in {meta['train_wall_s']:.0f} s; {where}")
+
+
+@train_app.command("tactile-model")
+def train_tactile_cmd(
+    out_dir: Annotated[Path, typer.Option("--out", help="Run directory.")] = Path("runs/train-tactile"),
+    data: Annotated[
+        Path | None, typer.Option(help="A run's data directory to train on instead of collecting.")
+    ] = None,
+    steps: Annotated[int, typer.Option(min=1, help="Samples to collect (15 Hz control steps).")] = 30_000,
+    demos: Annotated[int, typer.Option(min=1, help="Scripted demonstrations the replays perturb.")] = 10,
+    minutes: Annotated[float, typer.Option(min=0.1, help="Time limit of the training (both stages).")] = 25.0,
+    seed: int = 0,
+) -> None:
+    """Collect the tactile joining data and train the autoencoder and transition model (seed 002 §3.6)."""
+    from jigless.training.tactile_data import TactileDataConfig
+    from jigless.training.tactile_run import run
+    from jigless.training.tactile_train import TactileTrainConfig
+
+    data_cfg = TactileDataConfig(steps=steps, demos=demos, seed=seed)
+    train_cfg = TactileTrainConfig(time_limit_min=minutes, seed=seed)
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[info]}"),
+        TimeElapsedColumn(),
+        console=err,
+    ) as progress:
+        collecting = progress.add_task("collecting", total=steps, info="")
+        training = progress.add_task("training", total=None, info="", visible=False)
+
+        def on_data(n: int) -> None:
+            progress.update(collecting, completed=min(n, steps))
+
+        def on_epoch(rec: dict[str, Any]) -> None:
+            progress.update(
+                training,
+                visible=True,
+                advance=1,
+                info=" · ".join(
+                    f"{k} {v:.2e}" if isinstance(v, float) else f"{k} {v}" for k, v in list(rec.items())[:4]
+                ),
+            )
+
+        record = run(out_dir, data_cfg, train_cfg, data, on_data, on_epoch)
+    d, s = record["data"], record["train"]
+    out.print(
+        f"{d['samples']} samples from {d['episodes']} episodes ({d['demonstrations']} demonstrations) in "
+        f"{record['data_wall_s']:.0f} s; trained in {record['train_wall_s']:.0f} s; model in "
+        f"{out_dir / 'model'}, Figure 13 {out_dir / 'figure13.png'}"
+    )
+    if isinstance(s, dict):
+        out.print(json.dumps({k: v for k, v in s.items() if not isinstance(v, dict | list)}, default=str))

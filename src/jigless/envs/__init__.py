@@ -27,6 +27,10 @@ ENVS: dict[str, tuple[str, str]] = {
         "jigless.envs.block_residual:BlockPlaceResidualEnv",
         "seed 002 block placing as a bounded correction to the observation-only servo's commands",
     ),
+    "jigless/BlockJoin-v0": (
+        "jigless.envs.block_join:BlockJoinEnv",
+        "seed 002 tactile joining at 1 mm: tactile images, TCP, tracked blocks → Cartesian velocity, release",
+    ),
 }
 """Registry: Gymnasium id -> (entry point, one line of what it is)."""
 

@@ -337,6 +337,8 @@ class BlockPlaceEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             "cost": w.pose * phi_pose + self._sum_phi_i / self.cfg.steps,
             "pose_cost": phi_pose,
             "position_error_m": float(np.linalg.norm(pos[1] - goal2.p)),
+            "lateral_error_m": float(np.hypot(*(pos[1, :2] - goal2.p[:2]))),
+            "height_error_m": float(pos[1, 2] - goal2.p[2]),
             "orientation_error_deg": math.degrees(quat_angle(quat[1], goal2.quat)),
             "first_block_displacement_m": float(np.linalg.norm(pos[0] - first.p)),
             "steps": float(self._t),

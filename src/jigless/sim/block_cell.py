@@ -6,6 +6,10 @@ integration runs inside the physics step, with no Python loop) and a joint PD se
 The gripper takes a closure in [0, 1] (1 = fully closed) through its position-controlled jaws. One control
 step is ``substeps`` physics steps in one ``mj_step`` call.
 
+With ``BlockCellConfig.tactile`` set, each finger pad carries a DIGIT-like tactile sensor
+(:mod:`jigless.sim.tactile`: a taxel grid, a compliant gel, DIGIT-style images), and a control step runs
+the sensor stage on its last physics step only; without it, the model and its stepping are untouched.
+
 The blocks are boxes per unit cube (``Block.boxes``: the joint clearance kept, never a decomposition). Only
 the environment's reward, the tracker's input and the evaluation read their poses here (``# oracle-ok``).
 """
@@ -27,11 +31,15 @@ from jigless.sim.contacts import Bit, geom_class
 from jigless.sim.gripper import add_gripper
 from jigless.sim.robots import ROBOTS
 from jigless.sim.structures import perturb_positions
+from jigless.sim.tactile import TactileConfig, TactileReader, add_tactile
+from jigless.sim.tactile_render import DigitRenderer
 
 BLOCK_NAMES = ("block_a", "block_b")
 """Body names: the first block (on the table) and the second (in the gripper)."""
 BLOCK_RGBA = ((0.8, 0.2, 0.2, 1.0), (0.2, 0.35, 0.85, 1.0))
 """The paper's red first block and blue second block."""
+SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+"""MuJoCo's disable bit for the sensor stage."""
 
 
 @dataclass(frozen=True)
@@ -45,6 +53,8 @@ class BlockCellConfig:
         max_joint_speed: joint velocity of a full action [rad/s].
         block_friction: sliding friction of block against block and table [-].
         grip_force_n: the jaws' force limit [N].
+        tactile: a DIGIT-like sensor on each finger pad (:mod:`jigless.sim.tactile`; the pads become its
+            gel), or None (no sensor, the pads as the gripper builds them).
     """
 
     robot: str = "ur5e"
@@ -53,6 +63,7 @@ class BlockCellConfig:
     max_joint_speed: float = 1.0
     block_friction: float = 0.6
     grip_force_n: float = 60.0
+    tactile: TactileConfig | None = None
 
     def __post_init__(self) -> None:
         if self.robot not in ROBOTS:
@@ -92,6 +103,10 @@ class BlockCell:
         arm = arm_model.add(spec, base)
         self.grip = add_gripper(
             spec, spec.body(arm.flange), GripperConfig(grip_force_n=self.cfg.grip_force_n), CameraConfig()
+        )
+        tcfg = self.cfg.tactile
+        sensors = (
+            [] if tcfg is None else [add_tactile(spec, p, f"tactile_{p}", tcfg) for p in self.grip.pad_geoms]
         )
         for name, (lo, hi) in zip(arm.actuators, arm_model.joint_ranges, strict=True):
             act = spec.actuator(name)  # joint PD on an integrated velocity command
@@ -136,6 +151,11 @@ class BlockCell:
         self.box_centres, self.box_halves = centres, halves
         self._jac = np.zeros((6, m.nv))
         self._v6 = np.zeros(6)
+        self.tactile: TactileReader | None = None
+        self._digit: DigitRenderer | None = None
+        if tcfg is not None:
+            self.tactile = TactileReader(m, tuple(sensors), tcfg)
+            self._digit = DigitRenderer(tcfg)
 
     # ---- state ---------------------------------------------------------------------------------------
     def set_state(self, q: NDArray[np.float64], blocks: tuple[Pose, Pose], finger_width_m: float) -> None:
@@ -164,13 +184,34 @@ class BlockCell:
         d = self.data
         d.ctrl[self.arm_act] = joint_vel
         d.ctrl[self.grip_act] = float(np.clip(closure, 0.0, 1.0)) * self.half_open
-        mujoco.mj_step(self.model, d, nstep=self.cfg.substeps)
+        if self.tactile is None:
+            mujoco.mj_step(self.model, d, nstep=self.cfg.substeps)
+        else:
+            self._step_sensed(self.cfg.substeps)
 
     def settle(self, seconds: float) -> None:
         """Hold still (zero joint velocity, gripper as commanded) for ``seconds`` [s]."""
         d = self.data
         d.ctrl[self.arm_act] = 0.0
-        mujoco.mj_step(self.model, d, nstep=max(1, round(seconds / self.cfg.timestep_s)))
+        n = max(1, round(seconds / self.cfg.timestep_s))
+        if self.tactile is None:
+            mujoco.mj_step(self.model, d, nstep=n)
+        else:
+            self._step_sensed(n)
+
+    def _step_sensed(self, nstep: int) -> None:
+        """``nstep`` physics steps with the sensors computed on the last one only: the readings after it
+        are the same as with sensors on every step (sensors do not act on the physics), and the tactile
+        sensors, ~30 µs a physics step, cost that once a control step."""
+        m = self.model
+        flags = m.opt.disableflags
+        m.opt.disableflags = flags | SENSORS_OFF
+        try:
+            if nstep > 1:
+                mujoco.mj_step(m, self.data, nstep=nstep - 1)
+        finally:
+            m.opt.disableflags = flags
+        mujoco.mj_step(m, self.data)
 
     # ---- readings ------------------------------------------------------------------------------------
     def joint_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -191,6 +232,26 @@ class BlockCell:
         mujoco.mj_jacSite(self.model, self.data, self._jac[:3], self._jac[3:], self.tcp_site)
         np.matmul(self._jac, self.data.qvel, out=self._v6)
         return self._v6.copy()
+
+    def tactile_depth(self, rng: np.random.Generator | None = None) -> NDArray[np.float64]:
+        """The two fingers' taxel depths (2, rows, cols) [m] (left finger first; noisy when ``rng`` is given).
+
+        Raises:
+            ConfigError: the cell has no tactile sensors (``BlockCellConfig.tactile`` is None).
+        """
+        if self.tactile is None:
+            raise ConfigError("the cell has no tactile sensors (set BlockCellConfig.tactile)")
+        return self.tactile.read(self.data, rng)[0]
+
+    def tactile_images(self, rng: np.random.Generator | None = None) -> NDArray[np.uint8]:
+        """The two fingers' DIGIT-like images (2, H, W, 3) uint8 (:mod:`jigless.sim.tactile_render`).
+
+        Raises:
+            ConfigError: the cell has no tactile sensors (``BlockCellConfig.tactile`` is None).
+        """
+        if self.tactile is None or self._digit is None:
+            raise ConfigError("the cell has no tactile sensors (set BlockCellConfig.tactile)")
+        return self._digit.render_pair(self.tactile.read(self.data, rng)[0])
 
     def block_poses(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Both blocks' positions (2, 3) [m] and quaternions (2, 4), world (simulator truth)."""

@@ -1,0 +1,321 @@
+"""``jigless bench seed002-tactile``: tactile joining at 1 mm by CEM model-predictive control (seed 002 §3.6).
+
+``--trials`` joinings (the paper's 30) of SL-blocks at 1 mm clearance (``jigless/BlockJoin-v0``) on
+held-out structures drawn with the bench seed, none a structure the model's data came from; trial ``i``'s
+start (structure, sideways offset, yaw, grasp, sensor noise) is seeded from the bench seed and ``i``, and is
+the same for every controller:
+
+- ``cem_contact`` — CEM over the learned model, the paper's pose cost plus the predicted-contact penalty;
+- ``cem_paper`` — the same planner and model with the paper's cost alone;
+- ``scripted`` — the scripted joiner (align, then descend; the demonstrator of the data);
+- ``td3`` — the shipped TD3 block placer alone (``td3_blockplace.zip``, :mod:`jigless.bench.seed002`), in
+  its own task (``jigless/BlockPlaceResidual-v0``: from 30 cm above, 20 Hz joint velocities, 3 s) on the
+  same structures at 1 mm, judged by the same tolerances (it has no tactile input and no separate joining
+  phase; *jammed* for it: resting more than 0.5 mm above its seat).
+
+Per controller: ``joining_success_rate``, ``jammed``, ``mean_time_s``, ``mean_final_error_mm`` (the held
+block's position error after the release), and for the planners the MPC decision time. Writes
+``trials.jsonl``, ``figure13.png`` (the model's training losses, from its ``losses.json``), tactile strips of
+one success and one failure of the first planner (``strip_success.png``, ``strip_failure.png``),
+``summary.json`` and ``results.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jigless.bench.base import Bench, Progress, option, out_option, pct
+from jigless.bench.seeds import held_out
+from jigless.errors import ConfigError
+from jigless.skills.weights import PACKAGE_WEIGHTS
+
+MODEL_DIR = "tactile_join"
+"""The shipped model's directory name (in ``$JIGLESS_WEIGHTS`` or the package's weights)."""
+VARIANTS = ("cem_contact", "cem_paper", "scripted", "td3")
+PAPER = {"joined": 19, "trials": 30, "precision_mm": 1.0}
+"""§3.6: 19 of 30 joinings on the real robot, the failures jammed."""
+
+
+@dataclass(frozen=True)
+class Seed002TactileOptions:
+    trials: int = option(30, "Joinings per controller (one held-out start each).", minimum=1)
+    seed: int = option(held_out("seed002-tactile"), "Seed of the held-out structures and of every start.")
+    model: Path | None = option(
+        None, f"Trained model directory (`jigless train tactile-model`); default: {MODEL_DIR} in the weights."
+    )
+    contact_weight: float = option(3.0, "Weight of the predicted-contact penalty of cem_contact.", minimum=0)
+    variants: str = option(",".join(VARIANTS), "Comma-separated controllers to run.")
+    out: Path = out_option("seed002-tactile")
+
+
+def model_path(o: Seed002TactileOptions) -> Path:
+    """The model directory the bench uses."""
+    if o.model is not None:
+        return Path(o.model)
+    return Path(os.environ.get("JIGLESS_WEIGHTS", PACKAGE_WEIGHTS)) / MODEL_DIR
+
+
+def _variants(o: Seed002TactileOptions) -> list[str]:
+    names = [v.strip() for v in o.variants.split(",") if v.strip()]
+    bad = [v for v in names if v not in VARIANTS]
+    if bad or not names:
+        raise ConfigError(f"unknown controller(s) {', '.join(bad) or '(none)'}; known: {', '.join(VARIANTS)}")
+    return names
+
+
+def _total(o: Seed002TactileOptions) -> int:
+    return o.trials * len(_variants(o))
+
+
+def _strip(frames: list[Any], reference: Any, path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    picks = np.linspace(0, len(frames) - 1, min(6, len(frames))).round().astype(int)
+    fig, axes = plt.subplots(2, len(picks) + 1, figsize=(1.6 * (len(picks) + 1), 5.2), squeeze=False)
+    for row in range(2):
+        axes[row, 0].imshow(reference)
+        axes[row, 0].set_title("reference" if row == 0 else "", fontsize=8)
+        for j, k in enumerate(picks, start=1):
+            t, imgs = frames[k]
+            axes[row, j].imshow(imgs[row])
+            if row == 0:
+                axes[row, j].set_title(f"t = {t:.1f} s", fontsize=8)
+        axes[row, 0].set_ylabel(("left", "right")[row] + " finger", fontsize=8)
+    for ax in axes.ravel():
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _td3_trials(structures: list[Any], seed: int, tol: Any, tick: Progress) -> list[dict[str, Any]]:
+    """The shipped TD3 placer on ``structures`` at their clearance (see the module)."""
+    from dataclasses import replace
+
+    from stable_baselines3 import TD3
+
+    from jigless.bench.seed002 import Seed002Options, _record, policy_path
+    from jigless.envs.block_place import BlockPlaceConfig
+    from jigless.envs.block_residual import BlockPlaceResidualEnv
+    from jigless.training.td3_eval import dataclass_from_dict
+
+    path = policy_path(Seed002Options())
+    rec = _record(path)
+    base = dataclass_from_dict(BlockPlaceConfig, rec["config"]["env"].get("config", {}))
+    env = BlockPlaceResidualEnv(structures, replace(base, clearance_m=structures[0].clearance_m))
+    policy = TD3.load(path, device="cpu")
+    rows = []
+    for i in range(len(structures)):
+        obs, _ = env.reset(seed=seed * 1_000_003 + i, options={"structure": i})
+        done, decide = False, []
+        info: dict[str, Any] = {}
+        while not done:
+            t0 = time.perf_counter()
+            a, _ = policy.predict(obs, deterministic=True)
+            decide.append(time.perf_counter() - t0)
+            obs, _r, term, trunc, info = env.step(a)
+            done = term or trunc
+        f = info["final"]
+        height, lateral = float(f["height_error_m"]), float(f["lateral_error_m"])
+        joined = (
+            abs(height) < tol.seat_tol_m
+            and lateral < tol.lateral_tol_m
+            and f["orientation_error_deg"] < tol.yaw_tol_deg
+            and f["first_block_displacement_m"] < 0.001
+        )
+        rows.append(
+            {
+                **{k: float(v) for k, v in f.items()},
+                "joined": bool(joined),
+                "jammed": bool(not joined and height > tol.seat_tol_m),
+                "time_s": float(f["steps"]) / base.cell.control_hz,
+                "decision_ms_mean": 1e3 * float(np.mean(decide)),
+                "decision_ms_max": 1e3 * float(np.max(decide)),
+            }
+        )
+        tick(f"td3 {i}")
+    return rows
+
+
+def seed002_tactile_bench(o: Seed002TactileOptions, progress: Progress | None = None) -> dict[str, Any]:
+    """Run the joinings into ``o.out``; returns the summary."""
+    import torch
+
+    from jigless.envs.block_join import BlockJoinConfig, BlockJoinEnv, join_structures
+    from jigless.envs.join_controllers import CEMJoinConfig, CEMJoiner, ScriptedJoiner
+    from jigless.learning.tactile_model import TactileModel
+    from jigless.sim.structures import TRAIN_SEED
+    from jigless.sim.tactile_render import DigitRenderer
+    from jigless.training.tactile_train import plot_figure13
+
+    tick = progress or (lambda _what: None)
+    names = _variants(o)
+    mdir = model_path(o)
+    if any(n.startswith("cem") for n in names) and not (mdir / "model").is_dir():
+        raise ConfigError(
+            f"no tactile model at {mdir}: train one with `jigless train tactile-model --out DIR`"
+        )
+    record = json.loads((mdir / "train.json").read_text()) if (mdir / "train.json").is_file() else {}
+    cfg = BlockJoinConfig()
+    n_train = int(record.get("data", {}).get("config", {}).get("n_structures", 200))
+    train = join_structures(n_train, TRAIN_SEED, cfg)
+    structures = join_structures(o.trials, o.seed, cfg, exclude=train)
+    env = BlockJoinEnv(structures, cfg)
+    model = TactileModel.load(mdir / "model") if any(n.startswith("cem") for n in names) else None
+    o.out.mkdir(parents=True, exist_ok=True)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    results: dict[str, Any] = {}
+    strips: dict[str, bool] = {}
+    assert cfg.cell.tactile is not None
+    reference = DigitRenderer(cfg.cell.tactile).reference()
+    try:
+        with (o.out / "trials.jsonl").open("w") as f:
+            for name in names:
+                rows = []
+                if name == "td3":
+                    rows = _td3_trials(structures, o.seed, cfg, tick)
+                    for i, fin in enumerate(rows):
+                        f.write(json.dumps({"controller": name, "trial": i, **fin}) + "\n")
+                    results[name] = _summarize(rows)
+                    continue
+                for i in range(len(structures)):
+                    obs, _ = env.reset(seed=o.seed * 1_000_003 + i, options={"structure": i})
+                    ctl: Any
+                    if name == "scripted":
+                        ctl = ScriptedJoiner(cfg)
+                    else:
+                        assert model is not None
+                        w = o.contact_weight if name == "cem_contact" else 0.0
+                        ctl = CEMJoiner(
+                            model,
+                            structures[i],
+                            env.block,
+                            cfg,
+                            CEMJoinConfig(contact_weight=w),
+                            np.random.default_rng(o.seed * 1_000_003 + i),
+                        )
+                    decide: list[float] = []
+                    frames: list[tuple[float, Any]] = []
+                    done = False
+                    info: dict[str, Any] = {}
+                    while not done:
+                        t0 = time.perf_counter()
+                        a = ctl(obs)
+                        decide.append(time.perf_counter() - t0)
+                        if len(frames) < 400:
+                            frames.append(((len(decide) - 1) / cfg.cell.control_hz, obs["tactile"]))
+                        obs, _r, term, trunc, info = env.step(a)
+                        done = term or trunc
+                    fin = dict(info["final"])
+                    fin["decision_ms_mean"] = 1e3 * float(np.mean(decide))
+                    fin["decision_ms_max"] = 1e3 * float(np.max(decide))
+                    rows.append(fin)
+                    f.write(json.dumps({"controller": name, "trial": i, **fin}) + "\n")
+                    f.flush()
+                    first_planner = next((n for n in names if n.startswith("cem")), None)
+                    kind = "success" if fin["joined"] else "failure"
+                    if name == first_planner and kind not in strips:
+                        strips[kind] = True
+                        _strip(
+                            frames,
+                            reference,
+                            o.out / f"strip_{kind}.png",
+                            f"{name}, trial {i}: {kind} ({1e3 * fin['position_error_m']:.2f} mm)",
+                        )
+                    tick(f"{name} {i}")
+                results[name] = _summarize(rows)
+    finally:
+        torch.set_num_threads(threads)
+    losses = mdir / "losses.json"
+    if losses.is_file():
+        plot_figure13(json.loads(losses.read_text()), o.out / "figure13.png")
+    head = results.get("cem_contact") or next(iter(results.values()))
+    return {
+        "joining_success_rate": head["joining_success_rate"],
+        "joined": head["joined"],
+        "trials": o.trials,
+        "seed": o.seed,
+        "controllers": results,
+        "model": str(mdir),
+        "train": record,
+        "paper": PAPER,
+        "env": asdict(cfg),
+        "options": {k: str(v) for k, v in asdict(o).items()},
+    }
+
+
+def _summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    joined = [r for r in rows if r["joined"]]
+    return {
+        "trials": len(rows),
+        "joined": len(joined),
+        "joining_success_rate": len(joined) / len(rows),
+        "jammed": sum(bool(r["jammed"]) for r in rows),
+        "mean_time_s": float(np.mean([r["time_s"] for r in rows])),
+        "mean_time_joined_s": float(np.mean([r["time_s"] for r in joined])) if joined else None,
+        "mean_final_error_mm": 1e3 * float(np.mean([r["position_error_m"] for r in rows])),
+        "mean_lateral_error_mm": 1e3 * float(np.mean([r["lateral_error_m"] for r in rows])),
+        "first_block_moved_mm_mean": 1e3 * float(np.mean([r["first_block_displacement_m"] for r in rows])),
+        "decision_ms_mean": float(np.mean([r["decision_ms_mean"] for r in rows])),
+        "decision_ms_max": float(np.max([r["decision_ms_max"] for r in rows])),
+    }
+
+
+def tables(summary: dict[str, Any], _o: Seed002TactileOptions) -> list[Any]:
+    from rich.table import Table
+
+    ctl = summary["controllers"]
+    t = Table(
+        title=f"Seed 002 tactile joining at 1 mm: {summary['trials']} held-out starts, seed {summary['seed']}"
+    )
+    t.add_column("measure")
+    for name in ctl:
+        t.add_column(name, justify="right")
+    t.add_column("paper", justify="right")
+    rows = (
+        ("joined", lambda r: f"{r['joined']} / {r['trials']} ({pct(r['joining_success_rate'])})", "19 / 30"),
+        ("jammed", lambda r: str(r["jammed"]), "11"),
+        ("time per joining, mean \\[s]", lambda r: f"{r['mean_time_s']:.2f}", "-"),
+        ("final position error, mean \\[mm]", lambda r: f"{r['mean_final_error_mm']:.2f}", "-"),
+        ("first block moved, mean \\[mm]", lambda r: f"{r['first_block_moved_mm_mean']:.2f}", "-"),
+        (
+            "decision, mean / max \\[ms]",
+            lambda r: f"{r['decision_ms_mean']:.1f} / {r['decision_ms_max']:.1f}",
+            "-",
+        ),
+    )
+    for label, fmt, paper in rows:
+        t.add_row(label, *(fmt(r) for r in ctl.values()), paper)
+    return [t]
+
+
+def headline(summary: dict[str, Any], _o: Seed002TactileOptions) -> str:
+    parts = [
+        f"{n} {r['joined']}/{r['trials']} (jammed {r['jammed']})" for n, r in summary["controllers"].items()
+    ]
+    return f"held-out seed {summary['seed']}: joined " + ", ".join(parts) + " (paper: 19/30)"
+
+
+BENCH = Bench(
+    name="seed002-tactile",
+    help="Seed 002 §3.6: tactile joining at 1 mm by CEM MPC over the learned model, against the paper's "
+    "cost.",
+    options=Seed002TactileOptions,
+    run=seed002_tactile_bench,
+    tables=tables,
+    total=_total,
+    headline=headline,
+)
