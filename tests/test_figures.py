@@ -33,3 +33,25 @@ def test_a_bench_writes_results_md_and_report_figures_assembles_docs_and_readme(
 def test_report_figures_without_results_or_a_figure_block_is_one_line(tmp_path):
     r = run_cli("report", "figures", tmp_path, "--out", tmp_path / "r.md")
     assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1 and "no results.md" in r.stderr
+
+
+def test_report_figures_copies_the_images_a_results_md_shows_into_the_docs(tmp_path):
+    from jigless.errors import ConfigError
+    from jigless.report.figures import figures_md
+
+    run = tmp_path / "bench-x"
+    run.mkdir()
+    (run / "fig.png").write_bytes(b"\x89PNG fake")
+    (run / "results.md").write_text("## bench x\n\n![the curves](fig.png)\n")
+    docs = tmp_path / "docs"
+    text = figures_md([run], ["report", "figures"], docs)
+    assert "![the curves](img/bench-x/fig.png)" in text
+    assert (docs / "img" / "bench-x" / "fig.png").read_bytes() == b"\x89PNG fake"
+    assert "![the curves](fig.png)" in figures_md([run], ["report", "figures"])  # no docs: unchanged
+    (run / "fig.png").unlink()
+    try:
+        figures_md([run], ["report", "figures"], docs)
+    except ConfigError as e:
+        assert "fig.png" in str(e)
+    else:
+        raise AssertionError("a missing image must be an error")

@@ -7,6 +7,8 @@ the same for every controller:
 
 - ``cem_contact`` — CEM over the learned model, the paper's pose cost plus the predicted-contact penalty;
 - ``cem_paper`` — the same planner and model with the paper's cost alone;
+- ``cem_contact_untouched`` — ``cem_contact`` with the tactile images replaced by the reference image (the
+  gel untouched): what touch adds to the model's predictions;
 - ``scripted`` — the scripted joiner (align, then descend; the demonstrator of the data);
 - ``td3`` — the shipped TD3 block placer alone (``td3_blockplace.zip``, :mod:`jigless.bench.seed002`), in
   its own task (``jigless/BlockPlaceResidual-v0``: from 30 cm above, 20 Hz joint velocities, 3 s) on the
@@ -38,7 +40,7 @@ from jigless.skills.weights import PACKAGE_WEIGHTS
 
 MODEL_DIR = "tactile_join"
 """The shipped model's directory name (in ``$JIGLESS_WEIGHTS`` or the package's weights)."""
-VARIANTS = ("cem_contact", "cem_paper", "scripted", "td3")
+VARIANTS = ("cem_contact", "cem_paper", "cem_contact_untouched", "scripted", "td3")
 PAPER = {"joined": 19, "trials": 30, "precision_mm": 1.0}
 """§3.6: 19 of 30 joinings on the real robot, the failures jammed."""
 
@@ -50,7 +52,7 @@ class Seed002TactileOptions:
     model: Path | None = option(
         None, f"Trained model directory (`jigless train tactile-model`); default: {MODEL_DIR} in the weights."
     )
-    contact_weight: float = option(3.0, "Weight of the predicted-contact penalty of cem_contact.", minimum=0)
+    contact_weight: float = option(10.0, "Weight of the predicted-contact penalty of cem_contact.", minimum=0)
     variants: str = option(",".join(VARIANTS), "Comma-separated controllers to run.")
     out: Path = out_option("seed002-tactile")
 
@@ -158,7 +160,7 @@ def seed002_tactile_bench(o: Seed002TactileOptions, progress: Progress | None = 
     from jigless.learning.tactile_model import TactileModel
     from jigless.sim.structures import TRAIN_SEED
     from jigless.sim.tactile_render import DigitRenderer
-    from jigless.training.tactile_train import plot_figure13
+    from jigless.training.tactile_plots import plot_figure13
 
     tick = progress or (lambda _what: None)
     names = _variants(o)
@@ -181,6 +183,7 @@ def seed002_tactile_bench(o: Seed002TactileOptions, progress: Progress | None = 
     strips: dict[str, bool] = {}
     assert cfg.cell.tactile is not None
     reference = DigitRenderer(cfg.cell.tactile).reference()
+    untouched = np.stack([reference, reference])
     try:
         with (o.out / "trials.jsonl").open("w") as f:
             for name in names:
@@ -198,7 +201,7 @@ def seed002_tactile_bench(o: Seed002TactileOptions, progress: Progress | None = 
                         ctl = ScriptedJoiner(cfg)
                     else:
                         assert model is not None
-                        w = o.contact_weight if name == "cem_contact" else 0.0
+                        w = 0.0 if name == "cem_paper" else o.contact_weight
                         ctl = CEMJoiner(
                             model,
                             structures[i],
@@ -213,7 +216,7 @@ def seed002_tactile_bench(o: Seed002TactileOptions, progress: Progress | None = 
                     info: dict[str, Any] = {}
                     while not done:
                         t0 = time.perf_counter()
-                        a = ctl(obs)
+                        a = ctl({**obs, "tactile": untouched} if name.endswith("untouched") else obs)
                         decide.append(time.perf_counter() - t0)
                         if len(frames) < 400:
                             frames.append(((len(decide) - 1) / cfg.cell.control_hz, obs["tactile"]))
@@ -274,7 +277,8 @@ def _summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def tables(summary: dict[str, Any], _o: Seed002TactileOptions) -> list[Any]:
+def tables(summary: dict[str, Any], o: Seed002TactileOptions) -> list[Any]:
+    from rich.markup import escape
     from rich.table import Table
 
     ctl = summary["controllers"]
@@ -299,7 +303,13 @@ def tables(summary: dict[str, Any], _o: Seed002TactileOptions) -> list[Any]:
     )
     for label, fmt, paper in rows:
         t.add_row(label, *(fmt(r) for r in ctl.values()), paper)
-    return [t]
+    shown = (
+        ("figure13.png", "Figure 13: the transition model's losses per modality"),
+        ("strip_success.png", "tactile images of a joining"),
+        ("strip_failure.png", "tactile images of a failed joining"),
+    )
+    images = [escape(f"![{caption}]({name})") for name, caption in shown if (o.out / name).is_file()]
+    return [t, *images]
 
 
 def headline(summary: dict[str, Any], _o: Seed002TactileOptions) -> str:

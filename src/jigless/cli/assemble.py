@@ -210,7 +210,7 @@ def report(
         argv = ["report", "figures", *map(str, dirs), "--out", str(out_file)]
         if readme is not None:
             argv += ["--readme", str(readme)]
-        text = figures_md(dirs, argv)
+        text = figures_md(dirs, argv, out_file.parent)
         block = replace_block(readme.read_text(), readme_block(dirs), str(readme)) if readme else None
         out_file.parent.mkdir(parents=True, exist_ok=True)
         out_file.write_text(text)

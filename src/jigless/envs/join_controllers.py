@@ -98,11 +98,13 @@ def wall_overlap(
     d: NDArray[np.float64],
     yaw: NDArray[np.float64],
     z_margin_m: float,
+    margin_m: float = 0.0,
 ) -> NDArray[np.float64]:
     """The predicted contact of the held block with the first one, for displacements of the held block from
     its goal ``d`` (N, 3) [m] and yaw errors ``yaw`` (N,) [rad], both in block 1's frame: summed over every
     pair of boxes standing beside each other (their vertical overlap above ``z_margin_m``, so that resting
-    on a seat costs nothing), the smaller horizontal penetration [m] (N,)."""
+    on a seat costs nothing), the smaller horizontal penetration [m] (N,), block 2's boxes widened by
+    ``margin_m`` [m] on every side (a safety margin for the prediction's error)."""
     c1, h1, c2, h2 = geometry
     centre2 = c2.mean(axis=0)
     rel = c2[:, :2] - centre2[:2]  # (m, 2) box centres about block 2's centre
@@ -110,8 +112,8 @@ def wall_overlap(
     x = centre2[0] + cos * rel[None, :, 0] - sin * rel[None, :, 1] + d[:, None, 0]  # (N, m)
     y = centre2[1] + sin * rel[None, :, 0] + cos * rel[None, :, 1] + d[:, None, 1]
     z = c2[None, :, 2] + d[:, None, 2]
-    ox = h1[None, :, None, 0] + h2[None, None, :, 0] - np.abs(c1[None, :, None, 0] - x[:, None, :])
-    oy = h1[None, :, None, 1] + h2[None, None, :, 1] - np.abs(c1[None, :, None, 1] - y[:, None, :])
+    ox = h1[None, :, None, 0] + h2[None, None, :, 0] + margin_m - np.abs(c1[None, :, None, 0] - x[:, None, :])
+    oy = h1[None, :, None, 1] + h2[None, None, :, 1] + margin_m - np.abs(c1[None, :, None, 1] - y[:, None, :])
     oz = h1[None, :, None, 2] + h2[None, None, :, 2] - np.abs(c1[None, :, None, 2] - z[:, None, :])
     hit = (ox > 0) & (oy > 0) & (oz > z_margin_m)
     return np.where(hit, np.minimum(ox, oy), 0.0).sum(axis=(1, 2))
@@ -126,6 +128,8 @@ class CEMJoinConfig:
         contact_weight: weight of the predicted-contact penalty [1/m] (0: the paper's cost).
         pos_scale_m, yaw_scale_rad: the pose error is measured in these units [m, rad].
         z_margin_m: vertical overlap a seat may have without counting as contact [m].
+        wall_margin_m: block 2's boxes are widened by this for the penalty [m]: the model's predictions
+            of the block's position err by ~0.5 mm (its validation error, the tracker's noise).
     """
 
     cem: CEMConfig = field(default_factory=CEMConfig)
@@ -133,6 +137,7 @@ class CEMJoinConfig:
     pos_scale_m: float = 0.001
     yaw_scale_rad: float = 0.01
     z_margin_m: float = 0.0008
+    wall_margin_m: float = 0.0005
 
 
 class CEMJoiner:
@@ -204,7 +209,9 @@ class CEMJoiner:
             n, h = d.shape[:2]
             local = d.reshape(-1, 3) @ self.rot_a  # world → block 1's frame
             # the observation's rotation error turns the block to its goal; the block's own yaw: its negative
-            pen = wall_overlap(self.geometry, local, -yaw.reshape(-1), c.z_margin_m).reshape(n, h)
+            pen = wall_overlap(self.geometry, local, -yaw.reshape(-1), c.z_margin_m, c.wall_margin_m).reshape(
+                n, h
+            )
             cost = cost + c.contact_weight * pen.sum(axis=1) / c.pos_scale_m
         return cost
 

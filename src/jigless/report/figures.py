@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import re
+import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -13,6 +14,8 @@ BEGIN, END = "<!-- figures:begin -->", "<!-- figures:end -->"
 """The README's generated block lies between these lines."""
 _HEADLINE = re.compile(r"^<!-- headline: (.*) -->$", re.M)
 _TITLE = re.compile(r"^## bench (\S+)", re.M)
+_IMAGE = re.compile(r"!\[([^\]]*)\]\(([\w.-]+\.png)\)")
+"""A results.md's image of a file in its run directory: ``![caption](name.png)``."""
 
 
 def _read(run_dir: Path) -> str:
@@ -22,8 +25,28 @@ def _read(run_dir: Path) -> str:
     return f.read_text()
 
 
-def figures_md(run_dirs: Sequence[Path], argv: Sequence[str]) -> str:
-    """The whole of ``docs/results.md``: every run directory's results.md, in the order given."""
+def _with_images(run_dir: Path, text: str, doc_dir: Path | None) -> str:
+    """``text`` with its run-directory images copied to ``doc_dir/img/<run dir name>/`` and linked there
+    (without ``doc_dir``, unchanged)."""
+    if doc_dir is None:
+        return text
+
+    def move(m: re.Match[str]) -> str:
+        src = run_dir / m.group(2)
+        if not src.is_file():
+            raise ConfigError(f"{run_dir}: results.md shows {m.group(2)}, which is not there")
+        rel = Path("img") / run_dir.name / m.group(2)
+        (doc_dir / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(src, doc_dir / rel)
+        return f"![{m.group(1)}]({rel.as_posix()})"
+
+    return _IMAGE.sub(move, text)
+
+
+def figures_md(run_dirs: Sequence[Path], argv: Sequence[str], doc_dir: Path | None = None) -> str:
+    """The whole of ``docs/results.md``: every run directory's results.md, in the order given; images a
+    results.md shows (``![caption](name.png)``, a file of its run directory) are copied under
+    ``doc_dir/img/`` when ``doc_dir`` (the results file's directory) is given."""
     head = [
         "# Results",
         "",
@@ -31,7 +54,8 @@ def figures_md(run_dirs: Sequence[Path], argv: Sequence[str]) -> str:
         "rerun the benches and this command. Each section names the command, the commit and the machine.",
         "",
     ]
-    return "\n".join(head) + "\n" + "\n".join(_read(d).strip() + "\n" for d in run_dirs)
+    body = [_with_images(d, _read(d).strip(), doc_dir) + "\n" for d in run_dirs]
+    return "\n".join(head) + "\n" + "\n".join(body)
 
 
 def readme_block(run_dirs: Sequence[Path], doc: str = "docs/results.md") -> str:

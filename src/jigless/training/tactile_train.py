@@ -20,6 +20,7 @@ future images. The "no change" baseline (o_{t+k} = o_t) is recorded with them.
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import math
@@ -46,14 +47,13 @@ from jigless.learning.tactile_model import (
     split_episodes,
     window_index,
 )
+from jigless.training.tactile_plots import GROUPS, plot_figure13
 
 log = logging.getLogger(__name__)
 
 DATA_ARRAYS = ("tactile", "robot", "blocks", "action", "episode")
 """The arrays a dataset must hold (``channels``, a JSON list of the robot then block channel names, is
 optional)."""
-GROUPS = ("robot", "blocks", "latent", "image")
-"""Figure 13's four losses."""
 EVAL_BATCH = 1024
 """Windows or images per evaluation forward pass."""
 RESERVE_SHARE = 0.04
@@ -198,6 +198,7 @@ class _Stage:
     epochs: int
     steps: int | None
     deadline: float
+    score: Callable[[dict[str, Any]], float] | None = None  # lower is better; the best epoch is kept
 
 
 def _fit(
@@ -207,15 +208,18 @@ def _fit(
     cfg: TactileTrainConfig,
     gen: torch.Generator,
     progress: Callable[[dict[str, Any]], None] | None,
-) -> tuple[list[dict[str, Any]], int, float]:
+) -> tuple[list[dict[str, Any]], int, float, int]:
     """Adam on ``step_loss(batch, acc)`` (which also sums what the epoch's training record needs into
     ``acc``) over shuffled batches of ``stage.items``; after every epoch, ``evaluate(acc)`` makes its record.
     Stops after ``stage.epochs``, ``stage.steps`` or at ``stage.deadline`` (mid-epoch: that epoch is then
-    evaluated as far as it went). Returns the records, the steps and the seconds spent on steps."""
+    evaluated as far as it went). With ``stage.score``, the network ends with the weights of the epoch that
+    scored best (on validation). Returns the records, the steps, the seconds spent on steps, the kept
+    epoch."""
     opt = torch.optim.Adam(stage.net.parameters(), lr=cfg.lr)
     records: list[dict[str, Any]] = []
     step, spent, last_log = 0, 0.0, time.monotonic()
     cap = stage.steps or math.inf
+    best: tuple[float, int, dict[str, torch.Tensor]] | None = None
     for epoch in range(stage.epochs):
         stage.net.train()
         perm = stage.items[torch.randperm(len(stage.items), generator=gen)]
@@ -231,7 +235,7 @@ def _fit(
             step += 1
             if time.monotonic() - last_log > cfg.log_every_s:
                 last_log = time.monotonic()
-                log.info("%s epoch %d step %d loss %.3g", stage.name, epoch, step, float(loss))
+                log.info("%s epoch %d step %d loss %.3g", stage.name, epoch, step, float(loss.detach()))
         spent += time.monotonic() - t0
         if step == first:
             break
@@ -239,13 +243,18 @@ def _fit(
         with torch.no_grad():
             rec = evaluate(acc)
         records.append(rec)
+        score = None if stage.score is None else stage.score(rec)
+        if score is not None and (best is None or score < best[0]):
+            best = (score, epoch, copy.deepcopy(stage.net.state_dict()))
         log.info("%s epoch %d: %s", stage.name, epoch, rec)
         if progress is not None:
             progress({"stage": stage.name, "epoch": epoch, "step": step, **rec})
         if step >= cap or time.monotonic() > stage.deadline:
             break
+    if best is not None:
+        stage.net.load_state_dict(best[2])
     stage.net.eval()
-    return records, step, spent
+    return records, step, spent, len(records) - 1 if best is None else best[1]
 
 
 def _train_autoencoder(
@@ -278,10 +287,10 @@ def _train_autoencoder(
             err += float(F.mse_loss(ae(x)[0], x, reduction="sum")) / x[0].numel()
         return {"train": acc["sum"] / acc["n"], "val": err / len(ev)}
 
-    stage = _Stage("autoencoder", ae, train_img, cfg.ae_epochs, cfg.ae_steps, deadline)
-    recs, steps, spent = _fit(stage, step_loss, evaluate, cfg, gen, progress)
+    stage = _Stage("autoencoder", ae, train_img, cfg.ae_epochs, cfg.ae_steps, deadline, lambda r: r["val"])
+    recs, steps, spent, kept = _fit(stage, step_loss, evaluate, cfg, gen, progress)
     curves = {k: [r[k] for r in recs] for k in ("train", "val")}
-    return curves | {"mean_image_val": baseline, "steps": steps, "train_s": spent}
+    return curves | {"mean_image_val": baseline, "steps": steps, "train_s": spent, "kept_epoch": kept}
 
 
 class _Windows:
@@ -366,48 +375,13 @@ def _train_transition(
         train = win.group_means(acc["sse"], acc["rows"]) | {"image": win.image_loss(ev_train)}
         return {"train": train, "val": win.losses(t_val) | {"image": win.image_loss(ev_val)}}
 
-    stage = _Stage("transition", net, t_train, cfg.transition_epochs, cfg.transition_steps, deadline)
-    recs, steps, spent = _fit(stage, step_loss, evaluate, cfg, gen, progress)
+    def score(rec: dict[str, Any]) -> float:  # the channels the controller's cost reads
+        return float(rec["val"]["robot"] + rec["val"]["blocks"])
+
+    stage = _Stage("transition", net, t_train, cfg.transition_epochs, cfg.transition_steps, deadline, score)
+    recs, steps, spent, kept = _fit(stage, step_loss, evaluate, cfg, gen, progress)
     hist: dict[str, Any] = {s: {g: [r[s][g] for r in recs] for g in GROUPS} for s in ("train", "val")}
-    return hist | {"no_change_val": no_change, "steps": steps, "train_s": spent}
-
-
-def plot_figure13(losses: dict[str, Any], path: str | os.PathLike[str]) -> Path:
-    """Figure 13: the robot-state, block-pose, latent and image-reconstruction losses of the transition
-    model on training and validation windows vs epoch (log scale), with the validation "no change"
-    baseline; written atomically as PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    tr = losses["transition"]
-    titles = {
-        "robot": "robot state",
-        "blocks": "block pose",
-        "latent": "latent",
-        "image": "image reconstruction",
-    }
-    fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
-    for ax, g in zip(axes.flat, GROUPS, strict=True):
-        epochs = np.arange(1, len(tr["train"][g]) + 1)
-        ax.plot(epochs, tr["train"][g], color="#4477aa", marker=".", label="train")
-        ax.plot(epochs, tr["val"][g], color="#ee6677", marker=".", label="validation")
-        ax.axhline(tr["no_change_val"][g], color="0.5", ls=":", lw=1, label="no change (val)")
-        ax.set_yscale("log")
-        ax.set_title(f"{titles[g]} loss")
-        ax.set_ylabel("MSE [intensity²]" if g == "image" else "MSE [σ²]")
-    for ax in axes[1]:
-        ax.set_xlabel("epoch")
-    axes[0, 0].legend(fontsize=8)
-    fig.suptitle("Transition-model losses (seed 002, Fig. 13)")
-    fig.tight_layout()
-    out = Path(path)
-    tmp = out.with_name(out.name + ".tmp")
-    fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    os.replace(tmp, out)
-    return out
+    return hist | {"no_change_val": no_change, "steps": steps, "train_s": spent, "kept_epoch": kept}
 
 
 def train_tactile_model(
@@ -459,7 +433,8 @@ def train_tactile_model(
         plot_figure13(losses, out / "figure13.png")
     finally:
         torch.set_num_threads(threads)
-    total, last = time.monotonic() - start, lambda v: v[-1] if v else None
+    total = time.monotonic() - start
+    ka, kt = ae_hist["kept_epoch"], tr_hist["kept_epoch"]  # the best epochs on validation, kept
     ae_s, tr_s = ae_hist["train_s"], tr_hist["train_s"]
     summary = {
         "samples": len(data),
@@ -468,11 +443,11 @@ def train_tactile_model(
         "episodes": len(np.unique(data.episode)),
         "windows": {"train": len(t_train), "val": len(t_val)},
         "dims": asdict(data.dims),
-        "autoencoder": {k: last(ae_hist[k]) for k in ("train", "val")}
-        | {k: ae_hist[k] for k in ("steps", "mean_image_val")}
+        "autoencoder": {k: ae_hist[k][ka] if ae_hist[k] else None for k in ("train", "val")}
+        | {k: ae_hist[k] for k in ("steps", "mean_image_val", "kept_epoch")}
         | {"epochs": len(ae_hist["val"])},
-        "transition": {s: {g: last(v) for g, v in tr_hist[s].items()} for s in ("train", "val")}
-        | {k: tr_hist[k] for k in ("steps", "no_change_val")}
+        "transition": {s: {g: v[kt] if v else None for g, v in tr_hist[s].items()} for s in ("train", "val")}
+        | {k: tr_hist[k] for k in ("steps", "no_change_val", "kept_epoch")}
         | {"epochs": len(tr_hist["val"]["robot"])},
         "timings_s": {"autoencoder": ae_s, "encode": encode_s, "transition": tr_s, "total": total},
         "per_1000_s": {
@@ -492,7 +467,6 @@ __all__ = [
     "TactileData",
     "TactileTrainConfig",
     "load_tactile_data",
-    "plot_figure13",
     "tactile_data",
     "train_tactile_model",
 ]
