@@ -163,3 +163,13 @@ def test_the_bench_runs_the_controllers_on_the_same_starts(tmp_path, shipped_mod
     assert any((tmp_path / f"strip_{k}.png").is_file() for k in ("success", "failure"))
     with pytest.raises(ConfigError, match="unknown controller"):
         seed002_tactile_bench(replace(o, variants="cem,nothing"))
+
+
+def test_train_tactile_model_on_missing_data_is_one_clear_line(tmp_path):
+    from conftest import run_cli
+
+    r = run_cli("train", "tactile-model", "--data", tmp_path / "nothing", "--out", tmp_path / "run")
+    assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "data.npz" in r.stderr
+    r = run_cli("bench", "seed002-tactile", "--model", tmp_path / "none", "--out", tmp_path / "b")
+    assert r.returncode == 1 and "no tactile model" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -72,8 +72,11 @@ def _variants(o: Seed002TactileOptions) -> list[str]:
     return names
 
 
-def _total(o: Seed002TactileOptions) -> int:
-    return o.trials * len(_variants(o))
+def _total(o: Seed002TactileOptions) -> int | None:
+    names = _variants(o)
+    if any(n.startswith("cem") for n in names) and not (model_path(o) / "model").is_dir():
+        return None  # no bar before the missing model's error
+    return o.trials * len(names)
 
 
 def _strip(frames: list[Any], reference: Any, path: Path, title: str) -> None:

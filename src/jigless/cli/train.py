@@ -323,9 +323,11 @@ def train_tactile_cmd(
 ) -> None:
     """Collect the tactile joining data and train the autoencoder and transition model (seed 002 §3.6)."""
     from jigless.training.tactile_data import TactileDataConfig
-    from jigless.training.tactile_run import run
+    from jigless.training.tactile_run import check_data, run
     from jigless.training.tactile_train import TactileTrainConfig
 
+    if data is not None:
+        check_data(data)
     data_cfg = TactileDataConfig(steps=steps, demos=demos, seed=seed)
     train_cfg = TactileTrainConfig(time_limit_min=minutes, seed=seed)
     with Progress(

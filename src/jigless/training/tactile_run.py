@@ -20,6 +20,14 @@ from jigless.training.tactile_data import TactileDataConfig, collect
 from jigless.training.tactile_train import TactileTrainConfig, train_tactile_model
 
 
+def check_data(data: Path) -> None:
+    """Raise ConfigError unless ``data`` is a data directory (``data.npz`` with its ``data.json``)."""
+    if not ((data / "data.npz").is_file() and (data / "data.json").is_file()):
+        raise ConfigError(
+            f"{data} holds no data.npz with its data.json (written by `jigless train tactile-model`)"
+        )
+
+
 def run(
     out: Path,
     data_cfg: TactileDataConfig | None = None,
@@ -55,4 +63,4 @@ def run(
     return record
 
 
-__all__ = ["run"]
+__all__ = ["check_data", "run"]
