@@ -306,13 +306,36 @@ def tables(summary: dict[str, Any], o: Seed002TactileOptions) -> list[Any]:
     )
     for label, fmt, paper in rows:
         t.add_row(label, *(fmt(r) for r in ctl.values()), paper)
+    out: list[Any] = [t]
+    rec = summary.get("train") or {}
+    if rec.get("train"):
+        d, tr = rec["data"], rec["train"]["transition"]
+        m = Table(
+            title="The model (its train.json): data, training and validation losses (σ², held-out episodes)"
+        )
+        m.add_column("measure")
+        m.add_column("value", justify="right")
+        m.add_column("paper", justify="right")
+        m.add_row("samples (15 Hz steps), episodes", f"{d['samples']}, {d['episodes']}", "30 000")
+        m.add_row("scripted demonstrations replayed", str(d["demonstrations"]), "~10")
+        m.add_row(
+            "data collection, training \\[s]", f"{rec['data_wall_s']:.0f}, {rec['train_wall_s']:.0f}", "-"
+        )
+        m.add_row(
+            "transition epoch kept (best on validation)", f"{tr['kept_epoch'] + 1} of {tr['epochs']}", "-"
+        )
+        for g in ("robot", "blocks", "latent", "image"):
+            m.add_row(
+                f"{g} loss: validation / no change", f"{tr['val'][g]:.3g} / {tr['no_change_val'][g]:.3g}", "-"
+            )
+        out.append(m)
     shown = (
         ("figure13.png", "Figure 13: the transition model's losses per modality"),
         ("strip_success.png", "tactile images of a joining"),
         ("strip_failure.png", "tactile images of a failed joining"),
     )
     images = [escape(f"![{caption}]({name})") for name, caption in shown if (o.out / name).is_file()]
-    return [t, *images]
+    return [*out, *images]
 
 
 def headline(summary: dict[str, Any], _o: Seed002TactileOptions) -> str:
