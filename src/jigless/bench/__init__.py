@@ -18,6 +18,7 @@ BENCHES: dict[str, str] = {
     "fuzz-step": "jigless.bench.fuzz_step",
     "insertion": "jigless.bench.insertion",
     "inference": "jigless.bench.inference",
+    "scaling": "jigless.bench.scaling",
     "seed000": "jigless.bench.seed000",
     "seed001": "jigless.bench.seed001",
     "seed002": "jigless.bench.seed002",

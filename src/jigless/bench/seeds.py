@@ -29,6 +29,7 @@ HELD_OUT: dict[str, int] = {
     "bridge-fuzz": 1018,
     "figure8": 1019,
     "seed002-tactile": 1020,
+    "scaling": 1021,
 }
 """Each bench's default seed: held out, and different per bench. (1006 was looked at: CA-Recognition's
 development measured 300 views on it and fixed a shadow bug it showed, so ``seed004`` reports on 1007. 1008

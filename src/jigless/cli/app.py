@@ -35,7 +35,26 @@ err = Console(stderr=True)
 @app.callback()
 def _main(
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks and debug logs.")] = False,
+    backend: Annotated[
+        str | None,
+        typer.Option(help="Where trials run: process (local processes) or ray [default: process]."),
+    ] = None,
+    address: Annotated[
+        str | None, typer.Option(help="The Ray cluster to join (HOST:PORT or auto); default: a local Ray.")
+    ] = None,
 ) -> None:
+    import os
+
+    from jigless.runs.campaign import ADDRESS_ENV, BACKEND_ENV, BACKENDS
+
+    if backend is not None:
+        if backend not in BACKENDS:
+            raise typer.BadParameter(
+                f"{backend!r} is not one of {', '.join(BACKENDS)}", param_hint="--backend"
+            )
+        os.environ[BACKEND_ENV] = backend
+    if address is not None:
+        os.environ[ADDRESS_ENV] = address
     logging.basicConfig(
         level=logging.DEBUG if debug else logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
     )

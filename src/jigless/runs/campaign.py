@@ -1,10 +1,21 @@
-"""Campaigns of trials: a local process pool, results in trial order whatever the number of workers."""
+"""Campaigns of trials: a local process pool or a Ray cluster, results in trial order whatever the number of
+workers or the backend.
+
+The backend is chosen once for the whole program, by ``jigless --backend process|ray [--address ADDR]`` (or
+``$JIGLESS_BACKEND`` and ``$JIGLESS_RAY_ADDRESS``), so every command that maps trials — ``assemble``, the
+benches, the training sweeps — runs on either without an option of its own. ``process``: spawned local
+processes. ``ray``: one Ray task per trial (1 CPU each), at most ``workers`` in flight, on a local Ray
+instance of ``workers`` CPUs or on the cluster at ``address`` (``ray start --head`` on one machine, ``ray
+start --address HEAD:6379`` on the others; ``auto``: the cluster this machine belongs to). Trials are pure
+functions of their job, so the results are the same, trial for trial, on either backend.
+"""
 
 from __future__ import annotations
 
 import json
 import logging
 import os
+from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -13,6 +24,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from jigless.errors import ConfigError
 from jigless.runs.trial import TrialConfig, TrialResult, run_trial
 
 log = logging.getLogger(__name__)
@@ -29,13 +41,70 @@ J = TypeVar("J")
 R = TypeVar("R")
 
 
+BACKENDS = ("process", "ray")
+"""The campaign backends."""
+BACKEND_ENV, ADDRESS_ENV = "JIGLESS_BACKEND", "JIGLESS_RAY_ADDRESS"
+"""The environment variables that choose the backend and the Ray cluster's address."""
+
+
+def backend() -> tuple[str, str | None]:
+    """The configured backend and Ray address (None: a local Ray instance).
+
+    Raises:
+        ConfigError: an unknown backend name.
+    """
+    name = os.environ.get(BACKEND_ENV, "") or "process"
+    if name not in BACKENDS:
+        raise ConfigError(f"unknown backend {name!r} (${BACKEND_ENV}); valid: {', '.join(BACKENDS)}")
+    return name, os.environ.get(ADDRESS_ENV) or None
+
+
 def _init_worker() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 
+def _call(fn: Callable[[J], R], job: J) -> R:
+    _init_worker()
+    return fn(job)
+
+
+def _ray_map(fn: Callable[[J], R], jobs: Sequence[J], workers: int, address: str | None) -> Iterator[R]:
+    """``fn`` over ``jobs`` as Ray tasks, at most ``workers`` in flight, results in job order."""
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError("the ray backend needs Ray: pip install 'jigless[cluster]'") from None
+    if not ray.is_initialized():
+        env = {"env_vars": {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}}
+        try:
+            ray.init(
+                address=address,
+                num_cpus=None if address else max(1, workers),
+                include_dashboard=False,
+                log_to_driver=False,
+                configure_logging=False,
+                runtime_env=env,
+            )
+        except (ConnectionError, ValueError, RuntimeError) as e:
+            raise ConfigError(f"cannot start or join Ray at {address or 'a local instance'}: {e}") from None
+    task: Any = ray.remote(num_cpus=1)(_call)
+    inflight: deque[Any] = deque()
+    for job in jobs:
+        if len(inflight) >= max(1, workers):
+            yield ray.get(inflight.popleft())
+        inflight.append(task.remote(fn, job))
+    while inflight:
+        yield ray.get(inflight.popleft())
+
+
 def map_trials(fn: Callable[[J], R], jobs: Sequence[J], workers: int = 1) -> Iterator[R]:
-    """Yield ``fn(job)`` for every job in order, in ``workers`` spawned processes (``fn`` must be a
-    module-level function, jobs picklable)."""
+    """Yield ``fn(job)`` for every job in order, on the configured backend (:func:`backend`): in ``workers``
+    spawned processes, or as Ray tasks with at most ``workers`` in flight (``fn`` must be a module-level
+    function, jobs picklable)."""
+    name, address = backend()
+    if name == "ray":
+        yield from _ray_map(fn, jobs, workers, address)
+        return
     if workers <= 1:
         for j in jobs:
             yield fn(j)
