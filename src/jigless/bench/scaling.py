@@ -152,9 +152,9 @@ def tables(summary: dict[str, Any], _o: ScalingOptions) -> list[Any]:
     for col in (
         "backend",
         "workers",
-        "wall [s]",
-        "per trial [s]",
-        "trial compute [s]",
+        "wall \\[s]",
+        "per trial \\[s]",
+        "trial compute \\[s]",
         "same trials",
         "done",
     ):
