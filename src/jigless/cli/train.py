@@ -330,14 +330,7 @@ def train_tactile_cmd(
         check_data(data)
     data_cfg = TactileDataConfig(steps=steps, demos=demos, seed=seed)
     train_cfg = TactileTrainConfig(time_limit_min=minutes, seed=seed)
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[info]}"),
-        TimeElapsedColumn(),
-        console=err,
-    ) as progress:
+    with bar("{task.description}", "{task.fields[info]}") as progress:
         collecting = progress.add_task("collecting", total=steps, info="")
         training = progress.add_task("training", total=None, info="", visible=False)
 
@@ -345,14 +338,14 @@ def train_tactile_cmd(
             progress.update(collecting, completed=min(n, steps))
 
         def on_epoch(rec: dict[str, Any]) -> None:
-            progress.update(
-                training,
-                visible=True,
-                advance=1,
-                info=" · ".join(
-                    f"{k} {v:.2e}" if isinstance(v, float) else f"{k} {v}" for k, v in list(rec.items())[:4]
-                ),
+            val = rec.get("val")
+            loss = (
+                " ".join(f"{k} {v:.2e}" for k, v in val.items() if k in ("robot", "blocks"))
+                if isinstance(val, dict)
+                else f"{val:.2e}"
             )
+            info = f"{rec['stage']} epoch {rec['epoch'] + 1} · validation {loss}"
+            progress.update(training, visible=True, advance=1, info=info)
 
         record = run(out_dir, data_cfg, train_cfg, data, on_data, on_epoch)
     d, s = record["data"], record["train"]
