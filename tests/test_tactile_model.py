@@ -84,7 +84,13 @@ def trained(tmp_path_factory):
     d = tmp_path_factory.mktemp("tactile")
     np.savez(d / "data.npz", **synthetic())
     cfg = TactileTrainConfig(
-        model=MODEL, ae_epochs=6, transition_epochs=30, lr=1e-3, val_fraction=0.2, time_limit_min=2.0
+        model=MODEL,
+        ae_epochs=6,
+        transition_epochs=30,
+        lr=1e-3,
+        val_fraction=0.2,
+        time_limit_min=2.0,
+        patience=None,
     )
     records = []
     summary = train_tactile_model(d / "data.npz", d / "out", cfg, progress=records.append)
@@ -338,6 +344,21 @@ def test_bad_files_raise_config_error(tmp_path):
     np.savez(tmp_path / "short.npz", **synthetic(episodes=3, steps=8))
     with pytest.raises(ConfigError, match="no windows of 7\\+3 samples in"):
         train_tactile_model(tmp_path / "short.npz", tmp_path / "out")
+
+
+def test_training_stops_after_patience_epochs_without_a_better_validation_and_keeps_the_best(tmp_path):
+    np.savez(tmp_path / "data.npz", **synthetic(episodes=6, steps=40))
+    cfg = TactileTrainConfig(
+        model=MODEL, ae_epochs=3, transition_epochs=400, lr=3e-3, time_limit_min=1.0, patience=2
+    )
+    summary = train_tactile_model(tmp_path / "data.npz", tmp_path / "out", cfg)
+    tr = summary["transition"]
+    assert tr["epochs"] < 400  # a tiny data set overfits long before
+    assert tr["epochs"] == tr["kept_epoch"] + 3  # stopped 2 epochs after the best
+    losses = json.loads((tmp_path / "out" / "losses.json").read_text())["transition"]["val"]
+    score = np.add(losses["robot"], losses["blocks"])
+    assert int(np.argmin(score)) == tr["kept_epoch"]
+    assert tr["val"]["robot"] == pytest.approx(losses["robot"][tr["kept_epoch"]])
 
 
 def test_training_respects_the_time_limit(tmp_path):

@@ -80,6 +80,8 @@ class TactileTrainConfig:
         eval_windows: windows (per split) the image-reconstruction loss is measured on per epoch.
         threads: torch's CPU thread count during training (None: leave torch's default).
         log_every_s: seconds between progress lines in the log within an epoch.
+        patience: a stage stops after this many epochs without a better validation score (None: it runs
+            all its epochs); the best epoch's weights are kept either way.
     """
 
     model: TactileModelConfig = field(default_factory=TactileModelConfig)
@@ -97,12 +99,13 @@ class TactileTrainConfig:
     eval_windows: int = 256
     threads: int | None = None
     log_every_s: float = 30.0
+    patience: int | None = 20
 
     def __post_init__(self) -> None:
         for name in ("ae_epochs", "transition_epochs", "batch", "eval_images", "eval_windows"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be ≥ 1, got {getattr(self, name)}")
-        for name in ("ae_steps", "transition_steps", "threads"):
+        for name in ("ae_steps", "transition_steps", "threads", "patience"):
             v = getattr(self, name)
             if v is not None and v < 1:
                 raise ConfigError(f"{name} must be ≥ 1 or None, got {v}")
@@ -246,6 +249,9 @@ def _fit(
         score = None if stage.score is None else stage.score(rec)
         if score is not None and (best is None or score < best[0]):
             best = (score, epoch, copy.deepcopy(stage.net.state_dict()))
+        if best is not None and cfg.patience is not None and epoch - best[1] >= cfg.patience:
+            log.info("%s: no better validation for %d epochs; stopping", stage.name, cfg.patience)
+            break
         log.info("%s epoch %d: %s", stage.name, epoch, rec)
         if progress is not None:
             progress({"stage": stage.name, "epoch": epoch, "step": step, **rec})
