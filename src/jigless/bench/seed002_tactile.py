@@ -29,7 +29,7 @@ import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -37,6 +37,9 @@ from jigless.bench.base import Bench, Progress, option, out_option, pct
 from jigless.bench.seeds import held_out
 from jigless.errors import ConfigError
 from jigless.skills.weights import PACKAGE_WEIGHTS
+
+if TYPE_CHECKING:
+    from jigless.envs.block_join import BlockJoinConfig
 
 MODEL_DIR = "tactile_join"
 """The shipped model's directory name (in ``$JIGLESS_WEIGHTS`` or the package's weights)."""
@@ -105,7 +108,32 @@ def _strip(frames: list[Any], reference: Any, path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def _td3_trials(structures: list[Any], seed: int, tol: Any, tick: Progress) -> list[dict[str, Any]]:
+def _join_trial(
+    env: Any, ctl: Any, obs: dict[str, Any], untouched: Any | None
+) -> tuple[dict[str, Any], list[tuple[float, Any]]]:
+    """One joining from the reset observation ``obs``: its evaluation with the controller's decision times,
+    and the tactile frames it saw (time [s], images); with ``untouched`` the controller sees those images."""
+    decide: list[float] = []
+    frames: list[tuple[float, Any]] = []
+    info: dict[str, Any] = {}
+    done = False
+    while not done:
+        t0 = time.perf_counter()
+        a = ctl(obs if untouched is None else {**obs, "tactile": untouched})
+        decide.append(time.perf_counter() - t0)
+        if len(frames) < 400:
+            frames.append(((len(decide) - 1) / env.cfg.cell.control_hz, obs["tactile"]))
+        obs, _r, term, trunc, info = env.step(a)
+        done = term or trunc
+    fin = dict(info["final"])
+    fin["decision_ms_mean"] = 1e3 * float(np.mean(decide))
+    fin["decision_ms_max"] = 1e3 * float(np.max(decide))
+    return fin, frames
+
+
+def _td3_trials(
+    structures: list[Any], seed: int, tol: BlockJoinConfig, tick: Progress
+) -> list[dict[str, Any]]:
     """The shipped TD3 placer on ``structures`` at their clearance (see the module)."""
     from dataclasses import replace
 
@@ -114,6 +142,7 @@ def _td3_trials(structures: list[Any], seed: int, tol: Any, tick: Progress) -> l
     from jigless.bench.seed002 import Seed002Options, _record, policy_path
     from jigless.envs.block_place import BlockPlaceConfig
     from jigless.envs.block_residual import BlockPlaceResidualEnv
+    from jigless.runs.campaign import trial_seed
     from jigless.training.td3_eval import dataclass_from_dict
 
     path = policy_path(Seed002Options())
@@ -123,7 +152,7 @@ def _td3_trials(structures: list[Any], seed: int, tol: Any, tick: Progress) -> l
     policy = TD3.load(path, device="cpu")
     rows = []
     for i in range(len(structures)):
-        obs, _ = env.reset(seed=seed * 1_000_003 + i, options={"structure": i})
+        obs, _ = env.reset(seed=trial_seed(seed, i), options={"structure": i})
         done, decide = False, []
         info: dict[str, Any] = {}
         while not done:
@@ -134,12 +163,7 @@ def _td3_trials(structures: list[Any], seed: int, tol: Any, tick: Progress) -> l
             done = term or trunc
         f = info["final"]
         height, lateral = float(f["height_error_m"]), float(f["lateral_error_m"])
-        joined = (
-            abs(height) < tol.seat_tol_m
-            and lateral < tol.lateral_tol_m
-            and f["orientation_error_deg"] < tol.yaw_tol_deg
-            and f["first_block_displacement_m"] < 0.001
-        )
+        joined = tol.joined(height, lateral, f["orientation_error_deg"], f["first_block_displacement_m"])
         rows.append(
             {
                 **{k: float(v) for k, v in f.items()},
@@ -161,6 +185,7 @@ def seed002_tactile_bench(o: Seed002TactileOptions, progress: Progress | None = 
     from jigless.envs.block_join import BlockJoinConfig, BlockJoinEnv, join_structures
     from jigless.envs.join_controllers import CEMJoinConfig, CEMJoiner, ScriptedJoiner
     from jigless.learning.tactile_model import TactileModel
+    from jigless.runs.campaign import trial_seed
     from jigless.sim.structures import TRAIN_SEED
     from jigless.sim.tactile_render import DigitRenderer
     from jigless.training.tactile_plots import plot_figure13
@@ -183,65 +208,43 @@ def seed002_tactile_bench(o: Seed002TactileOptions, progress: Progress | None = 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     results: dict[str, Any] = {}
-    strips: dict[str, bool] = {}
     assert cfg.cell.tactile is not None
     reference = DigitRenderer(cfg.cell.tactile).reference()
     untouched = np.stack([reference, reference])
+    first_planner = next((n for n in names if n.startswith("cem")), None)
+    strips: set[str] = set()
     try:
         with (o.out / "trials.jsonl").open("w") as f:
             for name in names:
-                rows = []
                 if name == "td3":
                     rows = _td3_trials(structures, o.seed, cfg, tick)
                     for i, fin in enumerate(rows):
                         f.write(json.dumps({"controller": name, "trial": i, **fin}) + "\n")
-                    results[name] = _summarize(rows)
-                    continue
-                for i in range(len(structures)):
-                    obs, _ = env.reset(seed=o.seed * 1_000_003 + i, options={"structure": i})
-                    ctl: Any
-                    if name == "scripted":
-                        ctl = ScriptedJoiner(cfg)
-                    else:
-                        assert model is not None
-                        w = 0.0 if name == "cem_paper" else o.contact_weight
-                        ctl = CEMJoiner(
-                            model,
-                            structures[i],
-                            env.block,
-                            cfg,
-                            CEMJoinConfig(contact_weight=w),
-                            np.random.default_rng(o.seed * 1_000_003 + i),
+                else:
+                    rows = []
+                    for i in range(len(structures)):
+                        seed = trial_seed(o.seed, i)
+                        obs, _ = env.reset(seed=seed, options={"structure": i})
+                        ctl: Any = ScriptedJoiner(cfg)
+                        if name != "scripted":
+                            assert model is not None
+                            w = 0.0 if name == "cem_paper" else o.contact_weight
+                            join = CEMJoinConfig(contact_weight=w)
+                            ctl = CEMJoiner(
+                                model, structures[i], env.block, cfg, join, np.random.default_rng(seed)
+                            )
+                        fin, frames = _join_trial(
+                            env, ctl, obs, untouched if name.endswith("untouched") else None
                         )
-                    decide: list[float] = []
-                    frames: list[tuple[float, Any]] = []
-                    done = False
-                    info: dict[str, Any] = {}
-                    while not done:
-                        t0 = time.perf_counter()
-                        a = ctl({**obs, "tactile": untouched} if name.endswith("untouched") else obs)
-                        decide.append(time.perf_counter() - t0)
-                        if len(frames) < 400:
-                            frames.append(((len(decide) - 1) / cfg.cell.control_hz, obs["tactile"]))
-                        obs, _r, term, trunc, info = env.step(a)
-                        done = term or trunc
-                    fin = dict(info["final"])
-                    fin["decision_ms_mean"] = 1e3 * float(np.mean(decide))
-                    fin["decision_ms_max"] = 1e3 * float(np.max(decide))
-                    rows.append(fin)
-                    f.write(json.dumps({"controller": name, "trial": i, **fin}) + "\n")
-                    f.flush()
-                    first_planner = next((n for n in names if n.startswith("cem")), None)
-                    kind = "success" if fin["joined"] else "failure"
-                    if name == first_planner and kind not in strips:
-                        strips[kind] = True
-                        _strip(
-                            frames,
-                            reference,
-                            o.out / f"strip_{kind}.png",
-                            f"{name}, trial {i}: {kind} ({1e3 * fin['position_error_m']:.2f} mm)",
-                        )
-                    tick(f"{name} {i}")
+                        rows.append(fin)
+                        f.write(json.dumps({"controller": name, "trial": i, **fin}) + "\n")
+                        f.flush()  # a killed bench keeps the trials it finished
+                        kind = "success" if fin["joined"] else "failure"
+                        if name == first_planner and kind not in strips:
+                            strips.add(kind)
+                            title = f"{name}, trial {i}: {kind} ({1e3 * fin['position_error_m']:.2f} mm)"
+                            _strip(frames, reference, o.out / f"strip_{kind}.png", title)
+                        tick(f"{name} {i}")
                 results[name] = _summarize(rows)
     finally:
         torch.set_num_threads(threads)

@@ -117,6 +117,16 @@ class BlockJoinConfig:
         """Control steps of a full episode [-]."""
         return round(self.episode_s * self.cell.control_hz)
 
+    def joined(self, height_m: float, lateral_m: float, angle_deg: float, first_moved_m: float) -> bool:
+        """Whether a resting block 2 with these errors to its goal (height [m], sideways [m], angle [°]) is
+        joined, block 1 having moved ``first_moved_m`` [m]: the tolerances above and :data:`FIRST_MOVED_M`."""
+        return (
+            abs(height_m) < self.seat_tol_m
+            and lateral_m < self.lateral_tol_m
+            and angle_deg < self.yaw_tol_deg
+            and first_moved_m < FIRST_MOVED_M
+        )
+
 
 def join_structures(
     n: int, seed: int, config: BlockJoinConfig | None = None, exclude: Sequence[Structure] = ()
@@ -299,12 +309,7 @@ class BlockJoinEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
         lateral, height = float(np.hypot(err[0], err[1])), float(err[2])
         ang = math.degrees(quat_angle(quat[1], goal.quat))
         moved = float(np.linalg.norm(pos[0] - first.p))
-        joined = (
-            abs(height) < c.seat_tol_m
-            and lateral < c.lateral_tol_m
-            and ang < c.yaw_tol_deg
-            and moved < FIRST_MOVED_M
-        )
+        joined = c.joined(height, lateral, ang, moved)
         return {
             "joined": bool(joined),
             "jammed": bool(not joined and held_height > c.seat_tol_m),

@@ -20,9 +20,13 @@ from jigless.training.tactile_data import TactileDataConfig, collect
 from jigless.training.tactile_train import TactileTrainConfig, train_tactile_model
 
 
+def _has_data(d: Path) -> bool:
+    return (d / "data.npz").is_file() and (d / "data.json").is_file()
+
+
 def check_data(data: Path) -> None:
     """Raise ConfigError unless ``data`` is a data directory (``data.npz`` with its ``data.json``)."""
-    if not ((data / "data.npz").is_file() and (data / "data.json").is_file()):
+    if not _has_data(data):
         raise ConfigError(
             f"{data} holds no data.npz with its data.json (written by `jigless train tactile-model`)"
         )
@@ -41,12 +45,10 @@ def run(
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     src = data if data is not None else out / "data"
-    if (src / "data.npz").is_file() and (src / "data.json").is_file():
+    if data is not None:
+        check_data(data)  # given data must be there; a run's own data/ is collected when it is not yet
+    if _has_data(src):
         data_record: dict[str, Any] = json.loads((src / "data.json").read_text())
-    elif data is not None:
-        raise ConfigError(
-            f"{data} holds no data.npz with its data.json (written by `jigless train tactile-model`)"
-        )
     else:
         data_record = collect(src, data_cfg, on_data)
     t_data = time.perf_counter() - t0
