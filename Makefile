@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test lint type format check clean
+.PHONY: demo test browser lint type format check clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,13 +18,22 @@ demo: $(STAMP)
 	$(VENV)/bin/jigless assemble --trials 20 --seed 0 --workers 2 --out runs/demo
 
 ## Set up, lint, type-check and run the whole test suite (pytest exits 5, a failure, when it collects no test).
-test: $(STAMP)
+test: $(STAMP) browser
 	$(VENV)/bin/ruff check src tests
 	$(VENV)/bin/lint-imports
 	$(VENV)/bin/mypy
 	$(PY) -m pytest -q
 
 ## Lint: ruff, the formatting, and the one-way import layers (import-linter's contract in pyproject.toml).
+## Debian's Chromium for the report's headless-browser test; where it cannot be installed (no root, no
+## apt), the test is skipped with a message saying so.
+browser:
+	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && \
+	  { timeout 900 apt-get install -y -q --no-install-recommends chromium >/dev/null 2>&1 || \
+	    { timeout 300 apt-get update -q >/dev/null 2>&1 && \
+	      timeout 900 apt-get install -y -q --no-install-recommends chromium >/dev/null 2>&1; }; }; } || \
+	  echo "note: no Chromium (Debian package chromium): the report's browser test will be skipped"
+
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests
 	$(VENV)/bin/ruff format --check src tests

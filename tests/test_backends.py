@@ -44,7 +44,18 @@ def test_assemble_on_ray_gives_the_same_trials_and_summary_as_on_processes(tmp_p
     for name in ("process", "ray"):
         out = tmp_path / name
         r = run_cli(
-            "--backend", name, "assemble", "--trials", "2", "--seed", "5", "--workers", "2", "--out", out
+            "--backend",
+            name,
+            "assemble",
+            "--trials",
+            "2",
+            "--seed",
+            "5",
+            "--workers",
+            "2",
+            "--out",
+            out,
+            "--no-replays",
         )
         assert r.returncode == 0, r.stderr
         runs[name] = out

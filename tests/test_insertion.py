@@ -210,7 +210,9 @@ def test_bench_seed001_quick_reports_the_papers_figures(tmp_path):
 
     from conftest import run_cli
 
-    r = run_cli("bench", "seed001", "--quick", "--seed", 1, "--out", tmp_path)  # a development seed
+    r = run_cli(
+        "bench", "seed001", "--quick", "--seed", 1, "--out", tmp_path, "--no-replays"
+    )  # a development seed
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads((tmp_path / "summary.json").read_text())
     for k in ("success_rate", "mean_completion_time_s", "mean_max_force_n", "efficiency_gain"):

@@ -20,6 +20,7 @@ def _assemble(sample_dir, out, workers, trials=2):
         str(workers),
         "--out",
         str(out),
+        "--no-replays",
     ]
     r = subprocess.run(cmd, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
@@ -81,7 +82,9 @@ def test_report_summarises_an_interrupted_run(sample_dir, tmp_path):
     with (out / "trials.jsonl").open("a") as f:
         f.write('{"index": 1, "seed"')  # the line a kill cut short
     r = subprocess.run(
-        [sys.executable, "-m", "jigless.cli", "report", str(out)], capture_output=True, text=True
+        [sys.executable, "-m", "jigless.cli", "report", str(out), "--no-replays"],
+        capture_output=True,
+        text=True,
     )
     assert r.returncode == 0, r.stderr
     summary = json.loads((out / "summary.json").read_text())
@@ -97,7 +100,7 @@ def test_a_killed_run_resumes_to_the_summary_of_an_uninterrupted_one(sample_dir,
     whole, cut = tmp_path / "whole", tmp_path / "cut"
     _assemble(sample_dir, whole, 1, trials=3)
     cmd = [sys.executable, "-m", "jigless.cli", "assemble", str(sample_dir / "stack4-plastic.step")]
-    cmd += ["--trials", "3", "--seed", "3", "--workers", "1", "--out", str(cut)]
+    cmd += ["--trials", "3", "--seed", "3", "--workers", "1", "--out", str(cut), "--no-replays"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     record = cut / "trials.jsonl"
     deadline = time.monotonic() + 600
@@ -111,13 +114,15 @@ def test_a_killed_run_resumes_to_the_summary_of_an_uninterrupted_one(sample_dir,
     with record.open("a") as f:
         f.write('{"index": 1, "seed"')  # and the line the kill cut short
     r = subprocess.run(
-        [sys.executable, "-m", "jigless.cli", "report", str(cut)], capture_output=True, text=True
+        [sys.executable, "-m", "jigless.cli", "report", str(cut), "--no-replays"],
+        capture_output=True,
+        text=True,
     )
     assert r.returncode == 0, r.stderr
     assert "cut short" in r.stderr  # the torn line is skipped with a warning
     assert json.loads((cut / "summary.json").read_text())["trials"] == 1
     r = subprocess.run(
-        [sys.executable, "-m", "jigless.cli", "assemble", "--resume", str(cut)],
+        [sys.executable, "-m", "jigless.cli", "assemble", "--resume", str(cut), "--no-replays"],
         capture_output=True,
         text=True,
     )

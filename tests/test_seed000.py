@@ -22,6 +22,7 @@ def test_the_learned_skills_assemble_the_sample_product(tmp_path):
         1.0,
         "--out",
         tmp_path,
+        "--no-replays",
     )
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads((tmp_path / "summary.json").read_text())
@@ -37,7 +38,9 @@ def test_the_learned_skills_assemble_the_sample_product(tmp_path):
 
 @pytest.mark.slow
 def test_bench_seed000_quick_writes_the_summary_keys_and_figures(tmp_path):
-    r = run_cli("bench", "seed000", "--quick", "--seed", 0, "--out", tmp_path)  # a development seed
+    r = run_cli(
+        "bench", "seed000", "--quick", "--seed", 0, "--out", tmp_path, "--no-replays"
+    )  # a development seed
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads((tmp_path / "summary.json").read_text())
     for k in (

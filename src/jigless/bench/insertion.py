@@ -17,6 +17,7 @@ from jigless.bench.base import Bench, option, out_option
 from jigless.bench.seeds import held_out
 from jigless.runs.campaign import append_jsonl, map_trials, trial_seed, write_json
 from jigless.runs.insertion import InsertionResult, InsertionTrialConfig, insertion_job
+from jigless.runs.replay import register
 from jigless.samples import sample_path
 from jigless.samples.peghole import PEGHOLE_VARIANTS
 from jigless.skills.insertion import STRATEGIES
@@ -44,11 +45,12 @@ def run_trials(
     """``trials`` seeded insertion trials (trial i uses the same seed whatever the strategy or sample, so
     every strategy meets the same deviations and angles); each one appended to ``record`` as it ends."""
     jobs = [(cfg, trial_seed(seed, i), i) for i in range(trials)]
+    key = None if record is None else register(record.parent, "insertion", cfg.to_dict())
     out = []
     for r in map_trials(insertion_job, jobs, workers):
         out.append(r)
         if record is not None:
-            append_jsonl(record, {**(tag or {}), **r.to_dict()})
+            append_jsonl(record, {**(tag or {}), "replay": key, **r.to_dict()})
         if progress is not None:
             progress()
     return out

@@ -33,6 +33,7 @@ from jigless.bench.figure8 import FIGURE8_SETTINGS, figure8, figure8_lines, plot
 from jigless.bench.seed000_plots import plot_aim_errors, plot_completion
 from jigless.bench.seeds import held_out
 from jigless.runs.campaign import append_jsonl, run_campaign, summarize, write_json
+from jigless.runs.replay import register
 from jigless.runs.trial import TrialConfig, TrialResult, load
 from jigless.samples import sample_path
 
@@ -63,10 +64,11 @@ def _campaign(
     product: str, skills: str, trials: int, seed: int, workers: int, record: Path, tick: Callable[[], None]
 ) -> list[TrialResult]:
     cfg = TrialConfig(product_path=str(sample_path(product)), skills=skills)
+    key = register(record.parent, "assembly", cfg.to_dict())  # `jigless replay` re-runs any of them
     results = []
     for r in run_campaign(cfg, trials, seed, workers):
         results.append(r)
-        append_jsonl(record, {"product": product, "skills": skills, **r.to_dict()})
+        append_jsonl(record, {"product": product, "skills": skills, "replay": key, **r.to_dict()})
         tick()
     return results
 

@@ -1,4 +1,4 @@
-"""Product commands: ``analyze``, ``assemble`` (the main job), ``report`` and ``samples``."""
+"""Product commands: ``analyze``, ``assemble`` (the main job) and ``samples``."""
 
 from __future__ import annotations
 
@@ -137,9 +137,13 @@ def assemble(
             "config.json decides everything but --workers)."
         ),
     ] = None,
+    replays: Annotated[
+        bool,
+        typer.Option(help="Film the first success and the first failures into the report (re-runs them)."),
+    ] = True,
 ) -> None:
     """Assemble a product in simulation over many seeded trials; writes a run directory with a report."""
-    from jigless.report.html import write_report
+    from jigless.cli.report import write_report_with_bar
     from jigless.runs.assemble import assemble_run, resume_run
     from jigless.runs.trial import TrialConfig
     from jigless.sim.config import CellConfig, RandomizationConfig
@@ -160,7 +164,7 @@ def assemble(
             )
             cfg = TrialConfig(product_path=product_path(file), cell=cell, skills=skills, insert=insert)
             run = assemble_run(cfg, trials, seed, workers, out_dir, tick)
-    write_report(run.run_dir)
+    write_report_with_bar(run.run_dir, replays)
     _print_summary(run.summary, run.product)
     out.print(
         f"wall time {run.wall_s:.1f} s for {run.summary['trials']} trials on {workers} worker(s); "
@@ -185,53 +189,6 @@ def _print_summary(summary: dict[str, Any], name: str) -> None:
     out.print(t)
     mct = summary.get("mean_cycle_time_s")
     out.print(f"mean cycle time (simulated): {mct:.1f} s" if mct else "no trial completed")
-
-
-@app.command()
-def report(
-    paths: Annotated[list[Path], typer.Argument(help="RUN_DIR, or: figures RUN_DIR...")],
-    out_file: Annotated[Path, typer.Option("--out", help="With figures: the Markdown file to write.")] = Path(
-        "docs/results.md"
-    ),
-    readme: Annotated[
-        Path | None, typer.Option(help="With figures: also replace this file's generated figure table.")
-    ] = None,
-) -> None:
-    """(Re)write RUN_DIR/report.html (an interrupted run gets its summary.json from the trials it finished);
-    or `report figures RUN_DIR...`: assemble docs/results.md from benches' run directories."""
-    from jigless.errors import ConfigError
-
-    if paths[0] == Path("figures") and not (paths[0] / "trials.jsonl").exists():
-        from jigless.report.figures import figures_md, readme_block, replace_block
-
-        dirs = paths[1:]
-        if not dirs:
-            raise ConfigError("report figures needs at least one bench run directory")
-        argv = ["report", "figures", *map(str, dirs), "--out", str(out_file)]
-        if readme is not None:
-            argv += ["--readme", str(readme)]
-        text = figures_md(dirs, argv, out_file.parent)
-        block = replace_block(readme.read_text(), readme_block(dirs), str(readme)) if readme else None
-        out_file.parent.mkdir(parents=True, exist_ok=True)
-        out_file.write_text(text)
-        out.print(f"wrote {out_file} from {len(dirs)} run directories")
-        if readme is not None and block is not None:
-            readme.write_text(block)
-            out.print(f"replaced the figure table of {readme}")
-        return
-    if len(paths) != 1:
-        raise ConfigError("report takes one run directory (or: report figures RUN_DIR...)")
-    from jigless.report.html import write_report
-    from jigless.runs.campaign import summary_from_run_dir, write_json
-
-    run_dir = paths[0]
-    for f in ("trials.jsonl", "config.json"):
-        if not (run_dir / f).exists():
-            raise ConfigError(f"{run_dir}: not a run directory (no {f})")
-    if not (run_dir / "summary.json").exists():
-        write_json(run_dir / "summary.json", summary_from_run_dir(run_dir))
-        out.print(f"summarised the {run_dir.name} trials that finished")
-    out.print(f"wrote {write_report(run_dir)}")
 
 
 @samples_app.command("list")

@@ -51,12 +51,23 @@ def _parameters(b: Bench) -> list[inspect.Parameter]:
             "as_json", inspect.Parameter.KEYWORD_ONLY, default=False, annotation=Annotated[bool, as_json]
         )
     )
+    films = typer.Option(
+        "--replays/--no-replays",
+        help="Film the first success and failures into report.html (where the bench's trials can be "
+        "replayed; each film re-runs its trial).",
+    )
+    params.append(
+        inspect.Parameter(
+            "replays", inspect.Parameter.KEYWORD_ONLY, default=True, annotation=Annotated[bool, films]
+        )
+    )
     return params
 
 
 def _command(b: Bench) -> Callable[..., None]:
     def run(**kw: Any) -> None:
         as_json = bool(kw.pop("as_json"))
+        films = bool(kw.pop("replays"))
         opts = b.options(**kw)
         total = b.total(opts)
         t0 = time.perf_counter()
@@ -72,6 +83,9 @@ def _command(b: Bench) -> Callable[..., None]:
         write_json(opts.out / "summary.json", summary)
         text = results_md(b.name, _argv(b, opts), items, b.headline(summary, opts), wall)
         (opts.out / "results.md").write_text(text)
+        from jigless.cli.report import write_report_with_bar
+
+        write_report_with_bar(opts.out, films)
         if as_json:
             sys.stdout.write(json.dumps(summary, indent=2) + "\n")
             return

@@ -1,96 +1,161 @@
-"""The run report: plots and a rendered image of an assembled product, in one HTML page."""
+"""The run report: ``report.html`` for any run directory the project writes — an ``assemble`` run, a
+bench's run directory or a training run — from what the directory holds, with replays filmed by
+re-running trials (:mod:`jigless.report.gallery`).
+
+Sections (each where the run has what it needs): the results, the replays, where the time went (a Gantt
+strip per trial, the mean time per phase and step), the forces of a filmed success, the failure gallery,
+the run's own plots; for a training run its learning curves, checkpoints and a replay of the policy.
+"""
 
 from __future__ import annotations
 
-import base64
-import html
-import io
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+from jigless.errors import ConfigError
+from jigless.report.gallery import Filmed, choose, film, gallery_section, replayable, replays_section
+from jigless.report.page import Page, esc
+from jigless.report.phases import gantt, has_phases, mean_by_phase, step_bars
+from jigless.report.run_plots import plots
+from jigless.runs.campaign import read_trials
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
+MAX_FILMED_FAILURES = 3
+"""A report films the first success and at most this many failures (each costs a re-run)."""
 
-
-def _png(fig: Any) -> str:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return base64.b64encode(buf.getvalue()).decode()
-
-
-def plots(trials: list[dict[str, Any]], summary: dict[str, Any]) -> list[tuple[str, str]]:
-    out = []
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.2))
-    g = summary["grasp_rate"]
-    p = summary["place_insert_rate"]
-    ax[0].bar(list(g), [100 * v for v in g.values()], color="#4477aa")
-    ax[0].set_title("Grasping success per part (%)")
-    ax[0].set_ylim(0, 105)
-    ax[1].bar(list(p), [100 * v for v in p.values()], color="#228833")
-    ax[1].set_title("Placing & inserting success per joint (%)")
-    ax[1].set_ylim(0, 105)
-    for a in ax:
-        a.tick_params(axis="x", rotation=20)
-    out.append(("Success rates", _png(fig)))
-    fig, ax = plt.subplots(figsize=(5, 4))
-    for t in trials:
-        dx, dy = t["displacement_m"]
-        ax.scatter(dx * 1e3, dy * 1e3, c="#228833" if t["completed"] else "#cc3311", s=30)
-    ax.set_xlabel("base displacement x [mm]")
-    ax.set_ylabel("base displacement y [mm]")
-    ax.set_title("Completion over base displacement (green = completed)")
-    ax.set_aspect("equal")
-    out.append(("Displacement", _png(fig)))
-    fig, ax = plt.subplots(figsize=(5, 3))
-    ax.hist([t["cycle_time_s"] for t in trials if t["completed"]], bins=15, color="#4477aa")
-    ax.set_xlabel("cycle time [s] (simulated)")
-    ax.set_title("Cycle time of completed trials")
-    out.append(("Cycle time", _png(fig)))
-    return out
+Tick = Callable[[str], None]
 
 
-def write_report(run_dir: Path, image_png: bytes | None = None) -> Path:
-    """Write ``run_dir/report.html`` from its summary.json, trials.jsonl and config.json."""
-    summary = json.loads((run_dir / "summary.json").read_text())
-    from jigless.runs.campaign import read_trials
+def run_kind(run_dir: Path) -> str:
+    """``assemble``, ``bench`` or ``training``: what ``run_dir`` is, from the files it holds."""
+    if not run_dir.is_dir():
+        raise ConfigError(f"{run_dir}: no such run directory")
+    summary = run_dir / "summary.json"
+    if (
+        (run_dir / "config.json").exists()
+        and summary.exists()
+        and "grasp_rate" in json.loads(summary.read_text())
+    ):
+        return "assemble"
+    if (run_dir / "results.md").exists():
+        return "bench"
+    from jigless.report.training import is_training_run
 
-    trials = read_trials(run_dir / "trials.jsonl")
-    config = json.loads((run_dir / "config.json").read_text())
-    img_path = run_dir / "assembled.png"
-    if image_png is None and img_path.exists():
-        image_png = img_path.read_bytes()
-    parts = [
-        "<html><head><meta charset='utf-8'><title>jigless run report</title>",
-        "<style>body{font-family:sans-serif;max-width:1000px;margin:2em auto}td,th{padding:2px 10px}"
-        "table{border-collapse:collapse}tr:nth-child(even){background:#f3f3f3}</style></head><body>",
-        f"<h1>jigless run: {html.escape(run_dir.name)}</h1>",
-        f"<p>product: <code>{html.escape(str(config.get('product_path')))}</code>, "
-        f"trials: {summary['trials']}, "
-        f"seed: {config.get('seed')}, skills: {html.escape(str(config.get('skills')))}</p>",
-        "<h2>Results (seed 000 Table II layout)</h2><table><tr><th>measure</th><th>success</th></tr>",
-    ]
-    for k, v in summary["grasp_rate"].items():
-        parts.append(f"<tr><td>Grasping — {html.escape(k)}</td><td>{100 * v:.0f} %</td></tr>")
-    for k, v in summary["place_insert_rate"].items():
-        parts.append(f"<tr><td>Placing &amp; inserting — {html.escape(k)}</td><td>{100 * v:.0f} %</td></tr>")
-    parts.append(f"<tr><th>Completion</th><th>{100 * summary['completion_rate']:.0f} %</th></tr></table>")
-    mct = summary.get("mean_cycle_time_s")
-    parts.append(f"<p>Mean cycle time (simulated): {mct:.1f} s</p>" if mct else "<p>No trial completed.</p>")
-    if image_png:
-        parts.append(
-            "<h2>An assembled product</h2><img src='data:image/png;base64,"
-            + base64.b64encode(image_png).decode()
-            + "' width='640'>"
+    if is_training_run(run_dir):
+        return "training"
+    raise ConfigError(
+        f"{run_dir}: not a run directory (no summary.json with config.json, no results.md, no training logs)"
+    )
+
+
+def films_planned(run_dir: Path, max_failures: int = MAX_FILMED_FAILURES) -> int:
+    """How many trials :func:`write_report` will film (for a progress bar)."""
+    if run_kind(run_dir) == "training" or not (run_dir / "trials.jsonl").exists():
+        return 0
+    records = read_trials(run_dir / "trials.jsonl")
+    kind = replayable(run_dir, records)
+    return 0 if kind is None else len(choose(records, kind, max_failures))
+
+
+def write_report(
+    run_dir: Path,
+    image_png: bytes | None = None,
+    max_failures: int = MAX_FILMED_FAILURES,
+    film_trials: bool = True,
+    tick: Tick | None = None,
+) -> Path:
+    """Write ``run_dir/report.html``; ``film_trials=False`` skips the replays (no re-runs). ``tick`` is
+    told each filmed trial."""
+    kind = run_kind(run_dir)
+    if kind == "training":
+        from jigless.report.training import training_page
+
+        return training_page(run_dir, film_trials, tick).write(run_dir / "report.html")
+    page = Page(f"jigless run: {run_dir.name}")
+    records = read_trials(run_dir / "trials.jsonl") if (run_dir / "trials.jsonl").exists() else []
+    if kind == "assemble":
+        _assemble_results(page, run_dir, records)
+    else:
+        page.section("results", "Results")
+        page.raw(f"<pre>{esc((run_dir / 'results.md').read_text())}</pre>")
+    trial_kind = replayable(run_dir, records)
+    filmed: list[Filmed] = []
+    if trial_kind is not None and film_trials:
+        filmed = film(run_dir, records, choose(records, trial_kind, max_failures), tick)
+        replays_section(page, filmed, trial_kind)
+    _time_section(page, [r for r in records if "steps" in r])
+    if trial_kind is not None:
+        gallery_section(page, records, filmed, trial_kind)
+    elif records:
+        page.section("failures", "Failure gallery")
+        page.text(
+            "This run's trials cannot be replayed (a run written before replays, or a bench that does "
+            "not record its trials' configurations), so the gallery is empty."
         )
-    for title, b64 in plots(trials, summary):
-        parts.append(f"<h2>{html.escape(title)}</h2><img src='data:image/png;base64,{b64}'>")
-    parts.append("</body></html>")
-    out = run_dir / "report.html"
-    tmp = out.with_name("report.html.tmp")
-    tmp.write_text("\n".join(parts))
-    tmp.replace(out)
-    return out
+    if kind == "assemble":
+        _assemble_plots(page, run_dir, records, image_png)
+    else:
+        _dir_images(page, run_dir)
+    return page.write(run_dir / "report.html")
+
+
+def _assemble_results(page: Page, run_dir: Path, records: list[dict[str, Any]]) -> None:
+    summary = json.loads((run_dir / "summary.json").read_text())
+    config = json.loads((run_dir / "config.json").read_text())
+    page.text(
+        f"product: {config.get('product_path')}, trials: {summary['trials']}, seed: {config.get('seed')}, "
+        f"skills: {config.get('skills')}"
+    )
+    page.section("results", "Results (seed 000 Table II layout)")
+    rows: list[list[object]] = [
+        [f"Grasping — {k}", f"{100 * v:.0f} %"] for k, v in summary["grasp_rate"].items()
+    ]
+    rows += [
+        [f"Placing & inserting — {k}", f"{100 * v:.0f} %"] for k, v in summary["place_insert_rate"].items()
+    ]
+    rows.append(["Completion", f"{100 * summary['completion_rate']:.0f} %"])
+    mct = summary.get("mean_cycle_time_s")
+    rows.append(["Mean cycle time (simulated)", f"{mct:.1f} s" if mct else "no trial completed"])
+    page.table(["measure", "value"], rows)
+
+
+def _time_section(page: Page, trials: list[dict[str, Any]]) -> None:
+    if not has_phases(trials):
+        return
+    page.section("time", "Where the time went")
+    page.figure(gantt(trials), "phases of each trial")
+    means = mean_by_phase(trials)
+    total = sum(means.values())
+    page.table(
+        ["phase", "mean per trial [s]", "share"],
+        [[p, f"{v:.2f}", f"{100 * v / total:.0f} %"] for p, v in means.items()]
+        + [["all", f"{total:.2f}", ""]],
+    )
+    page.figure(step_bars(trials), "time per step by phase")
+
+
+def _assemble_plots(
+    page: Page, run_dir: Path, records: list[dict[str, Any]], image_png: bytes | None
+) -> None:
+    summary = json.loads((run_dir / "summary.json").read_text())
+    for title, png in plots(records, summary):
+        page.section(title.lower().replace(" ", "-"), title)
+        page.image(png, title)
+    img = image_png if image_png is not None else _read(run_dir / "assembled.png")
+    if img:
+        page.section("assembled", "The product as CAD assembles it")
+        page.image(img, "the product assembled at the assembly area", width=640)
+
+
+def _dir_images(page: Page, run_dir: Path) -> None:
+    pngs = sorted(run_dir.glob("*.png"))
+    if pngs:
+        page.section("figures", "Figures")
+        for p in pngs:
+            page.section(f"fig-{p.stem}", p.name, level=3)
+            page.image(p.read_bytes(), p.stem)
+
+
+def _read(p: Path) -> bytes | None:
+    return p.read_bytes() if p.exists() else None

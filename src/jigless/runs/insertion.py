@@ -20,6 +20,7 @@ from jigless.errors import JiglessError
 from jigless.sim.config import CellConfig, precision_cell
 from jigless.sim.evaluation import place_success, step_error
 from jigless.sim.randomize import draw_insertion_conditions
+from jigless.sim.recording import Observer
 from jigless.skills.grasp_choice import torque_minimising_grasp
 from jigless.skills.insertion import InsertionParams, run_strategy
 
@@ -50,6 +51,23 @@ class InsertionTrialConfig:
         d["cell"] = self.cell.to_dict()
         return d
 
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> InsertionTrialConfig:
+        """The configuration ``to_dict`` wrote (lists back to tuples where the fields are tuples)."""
+        params: dict[str, Any] = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in d.get("params", {}).items()
+        }
+        g = d.get("grasp_from_bottom_m")
+        return InsertionTrialConfig(
+            str(d["product_path"]),
+            str(d.get("strategy", "jamming")),
+            None if g is None else float(g),
+            float(d.get("max_deviation_m", 0.015)),
+            float(d.get("max_angle_deg", 8.0)),
+            InsertionParams(**params),
+            CellConfig.from_dict(d["cell"]) if "cell" in d else precision_cell(),
+        )
+
 
 @dataclass(frozen=True)
 class InsertionResult:
@@ -78,8 +96,11 @@ class InsertionResult:
         return asdict(self)
 
 
-def run_insertion_trial(config: InsertionTrialConfig, seed: int, index: int = 0) -> InsertionResult:
-    """Run one insertion trial; never raises for a failed insertion (the result says what failed)."""
+def run_insertion_trial(
+    config: InsertionTrialConfig, seed: int, index: int = 0, observer: Observer | None = None
+) -> InsertionResult:
+    """Run one insertion trial; never raises for a failed insertion (the result says what failed). An
+    ``observer`` (a replay's recorder) watches every control step without changing the physics."""
     t_wall = time.perf_counter()
     sh = shaft_hole(config.product_path)
     rng = np.random.default_rng(seed)
@@ -92,6 +113,10 @@ def run_insertion_trial(config: InsertionTrialConfig, seed: int, index: int = 0)
     if g is None:
         g = torque_minimising_grasp(sh).grasp_from_bottom_m
     world, cell, task = stage_insertion(sh, cfg, g, tilt, dev_xy, azimuth)
+    if observer is not None:
+        cell.observer = observer
+        observer.attach(world, cfg.assembly_area, cell, 1)
+        observer.begin_step(0, sh.plan.steps[1].part)
     error = None
     outcome = None
     try:

@@ -20,6 +20,8 @@ from jigless.sim.cell import Cell
 from jigless.sim.config import CellConfig
 from jigless.sim.evaluation import assembled, grasp_success, place_success, seat_xy, step_error
 from jigless.sim.randomize import displace_part, draw_displacement, jitter_feeders
+from jigless.sim.recording import Observer
+from jigless.sim.timeline import Segment
 from jigless.sim.world import build_world
 from jigless.skills.knowledge import Memory, knowledge_for
 from jigless.skills.registry import skill_set
@@ -71,6 +73,11 @@ class StepOutcome:
     """Horizontal distance [m] from where the place skill aimed the part (its ``aim_xy``, before any
     search) to where the part belongs as the base stood when the place began; None for the base, for a
     place not run, and for a skill that reports no aim."""
+    reason: str | None = None
+    """The skills' own account of a failure (the grasp's or the place's ``info["reason"]``), if any."""
+    phases: tuple[tuple[str, float, float], ...] = ()
+    """The step's simulated time by phase, in order: (phase, start [s], end [s]) on the trial's clock
+    (:mod:`jigless.sim.timeline`)."""
 
 
 @dataclass(frozen=True)
@@ -93,9 +100,22 @@ class TrialResult:
     def from_dict(d: dict[str, Any]) -> TrialResult:
         """A result as ``to_dict`` wrote it (a line of ``trials.jsonl``)."""
         d = dict(d)
-        steps = tuple(StepOutcome(**o) for o in d.pop("steps"))
+        steps = tuple(
+            StepOutcome(**{**o, "phases": tuple(tuple(ph) for ph in o.get("phases", ()))})
+            for o in d.pop("steps")
+        )
         d["displacement_m"] = tuple(d["displacement_m"])
         return TrialResult(steps=steps, **d)
+
+
+def phase_rows(segments: list[Segment]) -> tuple[tuple[str, float, float], ...]:
+    """Timeline segments as a result records them: (phase, start [s], end [s]), to 0.1 ms."""
+    return tuple((g.phase, round(g.start_s, 4), round(g.end_s, 4)) for g in segments)
+
+
+def _reason(*infos: dict[str, Any]) -> str | None:
+    found = [str(i["reason"]) for i in infos if i.get("reason")]
+    return "; ".join(found) or None
 
 
 @lru_cache(maxsize=4)
@@ -105,8 +125,13 @@ def load(product_path: str) -> tuple[Product, AssemblyPlan]:
     return product, analyze(product)
 
 
-def run_trial(config: TrialConfig, seed: int, index: int = 0) -> TrialResult:
-    """Run one assembly trial; never raises for a failed assembly (the result says what failed)."""
+def run_trial(
+    config: TrialConfig, seed: int, index: int = 0, observer: Observer | None = None
+) -> TrialResult:
+    """Run one assembly trial; never raises for a failed assembly (the result says what failed).
+
+    An ``observer`` (a replay's recorder) watches every control step; it does not change the physics, so
+    the result is the same with or without one."""
     t_wall = time.perf_counter()
     product, plan = load(config.product_path)
     rng = np.random.default_rng(seed)
@@ -115,6 +140,9 @@ def run_trial(config: TrialConfig, seed: int, index: int = 0) -> TrialResult:
     jitter_feeders(world, cfg.randomization, rng)
     displacement = draw_displacement(cfg.randomization, rng)
     cell = Cell(world, cfg, planner_seed=seed)
+    cell.observer = observer
+    if observer is not None:
+        observer.attach(world, cfg.assembly_area, cell, len(plan.steps))
     cell.wait(0.2)
     knowledge = knowledge_for(product, plan, cfg)
     memory = Memory()
@@ -125,6 +153,9 @@ def run_trial(config: TrialConfig, seed: int, index: int = 0) -> TrialResult:
         for step in plan.steps:
             rest_z = float(world.data.xpos[world.part_body[step.part]][2])  # oracle-ok: evaluator input
             t0 = cell.time
+            seg0 = len(cell.timeline.segments)
+            if observer is not None:
+                observer.begin_step(len(outcomes), step.part)
             g = grasp.run(cell, step, knowledge, memory)
             g_ok = grasp_success(world, step.part, rest_z)
             seat = seat_xy(world, plan, step, cfg.assembly_area)  # evaluator input, before the place
@@ -149,6 +180,8 @@ def run_trial(config: TrialConfig, seed: int, index: int = 0) -> TrialResult:
                     tilt,
                     cell.time - t0,
                     aim_err,
+                    _reason(g.info, p.info if p is not None else {}),
+                    phase_rows(cell.timeline.since(seg0)),
                 )
             )
             if not p_ok:

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import mujoco
@@ -23,11 +24,12 @@ from jigless.pose import Pose, quat_slerp
 from jigless.sim.config import CellConfig
 from jigless.sim.contacts import Bit
 from jigless.sim.controllers import Admittance, CartesianImpedance, ControllerKinematics, JointMode
-from jigless.sim.ft import Payload, WristFT
+from jigless.sim.ft import Payload, calibrated_ft
 from jigless.sim.gripper import TCP_OFFSET_M
 from jigless.sim.grippers import gripper_model
 from jigless.sim.robots import ROBOTS
 from jigless.sim.sensors import DepthImage, Wrench
+from jigless.sim.timeline import Observer, Timeline, timed
 from jigless.sim.world import World, robot_spec
 from jigless.sim.wrist_depth import WristDepth
 
@@ -121,10 +123,25 @@ class Cell:
         jnt = [self._m.joint(n).id for n in world.names.arm.joints]
         self._q_low = self._m.jnt_range[jnt, 0].copy()
         self._q_high = self._m.jnt_range[jnt, 1].copy()
-        self._ft = _wrist_ft(self._m, self._d, world)
+        self._ft = calibrated_ft(self._m, self._d, world.ft_site, world.tcp_site)
         self._jac_p = np.zeros((3, self._m.nv))
         self._zero_q = np.zeros(n)
         self._depth = WristDepth(self._m, self._d, world.cam_id, cfg.camera)
+        self.timeline = Timeline()
+        self.observer: Observer | None = None
+        """A recorder watching every control step (a replay's); None: nothing watches."""
+
+    @contextmanager
+    def phase(self, name: str) -> Iterator[None]:
+        """Name the phase of the primitives run inside (``with cell.phase("insert"): ...``): the
+        timeline records their simulated time under it."""
+        with self.timeline.label(name):
+            yield
+
+    def annotate(self, name: str, value: float) -> None:
+        """Tell an attached observer a threshold the skill acts on (``name`` carries its unit)."""
+        if self.observer is not None:
+            self.observer.annotate(name, float(value), self.time, self.timeline.phase_for("contact"))
 
     # ---- time and state -------------------------------------------------------------------------------
     @property
@@ -227,6 +244,8 @@ class Cell:
                 off = self._payload_offset()
             d.ctrl[act] = row + off
             mujoco.mj_step(m, d, sub)
+            if self.observer is not None:
+                self.observer.on_step(self)
 
     def _settle(self, goal: NDArray[np.float64]) -> bool:
         m, d, sub = self._m, self._d, self._sub
@@ -236,11 +255,14 @@ class Cell:
             if np.max(np.abs(d.qpos[self._q] - goal)) < SETTLE_TOL_RAD:
                 return True
             mujoco.mj_step(m, d, sub)
+            if self.observer is not None:
+                self.observer.on_step(self)
         return bool(np.max(np.abs(d.qpos[self._q] - goal)) < SETTLE_TOL_RAD)
 
     def ik(self, pose: Pose, seed: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         return self._ik.solve(pose, self._d.qpos[self._q] if seed is None else seed)
 
+    @timed("transfer")
     def move_to(self, pose: Pose, speed: float | None = None) -> MotionResult:
         """Collision-free joint-space move to ``pose`` (TCP, world); ``speed``: peak joint speed [rad/s].
 
@@ -271,6 +293,7 @@ class Cell:
         self._check()
         return MotionResult(ok, self.time - t0)
 
+    @timed("approach")
     def move_linear(self, pose: Pose, speed_mps: float = 0.1) -> MotionResult:
         """Straight-line TCP move to ``pose`` at ``speed_mps`` [m/s], orientation interpolated."""
         t0 = self.time
@@ -293,6 +316,7 @@ class Cell:
         self._check()
         return MotionResult(ok, self.time - t0)
 
+    @timed("contact")
     def move_compliant(
         self,
         pose: Pose,
@@ -381,6 +405,8 @@ class Cell:
             imp.force_ff[:3] = pushes[i]
             imp.compute()
             mujoco.mj_step(m, d, sub)
+            if self.observer is not None:
+                self.observer.on_step(self)
             if nominal:
                 kin.update()
             if i >= n_ramp:
@@ -407,6 +433,8 @@ class Cell:
             cmd = start + (target - start) * k / n
             d.ctrl[a] = cmd
             mujoco.mj_step(self._m, d, sub)
+            if self.observer is not None:
+                self.observer.on_step(self)
             if stop_on_stall and cmd - float(d.qpos[jaw]) > JAW_STALL_M:
                 d.ctrl[a] = target
                 return target
@@ -429,6 +457,7 @@ class Cell:
         self.wait(GRIP_SETTLE_S)
         return MotionResult(True, self.time - t0)
 
+    @timed("grasp")
     def grip(self, approach_width_m: float | None = None) -> MotionResult:
         """Close the jaws until they stop on the part; the force saturates at the configured grip force.
 
@@ -440,35 +469,25 @@ class Cell:
         approach = None if approach_width_m is None else 0.5 * (stroke - approach_width_m)
         return self._jaws(stroke / 2, approach)
 
+    @timed("release")
     def release(self) -> MotionResult:
         """Open the jaws fully."""
         return self._jaws(0.0)
 
+    @timed("wait")
     def wait(self, seconds: float) -> None:
         """Hold the current commands for ``seconds`` [s]."""
         n = max(1, round(seconds / self.control_dt))
-        mujoco.mj_step(self._m, self._d, n * self._sub)
+        if self.observer is None:
+            mujoco.mj_step(self._m, self._d, n * self._sub)
+        else:  # the same physics, step by step
+            for _ in range(n):
+                mujoco.mj_step(self._m, self._d, self._sub)
+                self.observer.on_step(self)
         self._check()
 
     def close(self) -> None:
         self._depth.close()
-
-
-def _wrist_ft(m: mujoco.MjModel, d: mujoco.MjData, w: World) -> WristFT:
-    """The sensor's calibration from the robot model: the tool's mass and centre of mass beyond the flange
-    (the gripper, jaws open) and the TCP, in the sensor frame."""
-    scratch = mujoco.MjData(m)
-    scratch.qpos[:] = d.qpos
-    mujoco.mj_kinematics(m, scratch)
-    mujoco.mj_comPos(m, scratch)
-    site = w.ft_site
-    body = int(m.site_bodyid[site])
-    rot = scratch.site_xmat[site].reshape(3, 3)
-    origin = scratch.site_xpos[site]
-    com = rot.T @ (scratch.subtree_com[body] - origin)
-    tcp = rot.T @ (scratch.site_xpos[w.tcp_site] - origin)
-    tool = Payload(float(m.body_subtreemass[body]), (float(com[0]), float(com[1]), float(com[2])))
-    return WristFT(tool, (float(tcp[0]), float(tcp[1]), float(tcp[2])), np.array(m.opt.gravity))
 
 
 def _mat2quat(mat: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
@@ -73,3 +74,20 @@ class WristFT:
         """A sensor-frame wrench transferred to the tool centre point (same axes, torque about the TCP)."""
         f, t = wrench[:3], wrench[3:]
         return np.concatenate([f, t - np.cross(self.tcp, f)])
+
+
+def calibrated_ft(m: mujoco.MjModel, d: mujoco.MjData, ft_site: int, tcp_site: int) -> WristFT:
+    """The sensor's calibration from the robot model: the tool's mass and centre of mass beyond the flange
+    (the gripper, jaws open) and the TCP, in the sensor frame (``ft_site``, ``tcp_site``: site ids)."""
+    scratch = mujoco.MjData(m)
+    scratch.qpos[:] = d.qpos
+    mujoco.mj_kinematics(m, scratch)
+    mujoco.mj_comPos(m, scratch)
+    site = ft_site
+    body = int(m.site_bodyid[site])
+    rot = scratch.site_xmat[site].reshape(3, 3)
+    origin = scratch.site_xpos[site]
+    com = rot.T @ (scratch.subtree_com[body] - origin)
+    tcp = rot.T @ (scratch.site_xpos[tcp_site] - origin)
+    tool = Payload(float(m.body_subtreemass[body]), (float(com[0]), float(com[1]), float(com[2])))
+    return WristFT(tool, (float(tcp[0]), float(tcp[1]), float(tcp[2])), np.array(m.opt.gravity))

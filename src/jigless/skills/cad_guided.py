@@ -122,11 +122,12 @@ def grasp_at(cell: Cell, facts: PartFacts, tcp_z: float, xy: tuple[float, float]
     """The top-down grasp motion: over the part, down to ``tcp_z`` [m], close, declare the payload (CAD mass
     and centre of mass, tool z down), lift; returns the jaw width [m] the jaws stopped at."""
     cell.move_to(Pose.from_arrays((xy[0], xy[1], facts.height + 0.05), down))
-    cell.move_linear(Pose.from_arrays((xy[0], xy[1], tcp_z), down), speed_mps=0.15)
-    cell.grip()
-    width = cell.gripper_width()
-    declare_payload(cell, facts, tcp_z)
-    cell.move_linear(Pose.from_arrays((xy[0], xy[1], facts.height + LIFT_M), down), speed_mps=0.25)
+    with cell.phase("grasp"):
+        cell.move_linear(Pose.from_arrays((xy[0], xy[1], tcp_z), down), speed_mps=0.15)
+        cell.grip()
+        width = cell.gripper_width()
+        declare_payload(cell, facts, tcp_z)
+        cell.move_linear(Pose.from_arrays((xy[0], xy[1], facts.height + LIFT_M), down), speed_mps=0.25)
     return width
 
 
@@ -154,19 +155,24 @@ def place_insert_at(
     place_z = prims[Action.PLACE].tcp_height
     seat_z = prims[Action.INSERT].tcp_height
     cell.move_to(Pose.from_arrays((target[0], target[1], place_z + LIFT_M * 0.5), down))
-    cell.move_linear(Pose.from_arrays((target[0], target[1], place_z), down), speed_mps=0.15)
+    with cell.phase("place"):
+        cell.move_linear(Pose.from_arrays((target[0], target[1], place_z), down), speed_mps=0.15)
     seat = Pose.from_arrays((target[0], target[1], seat_z), down)
     push = (0.0, 0.0, -prims[Action.INSERT].force_n)
+    if step.joint.type != JointType.BASE:
+        cell.annotate("insert_push_n", prims[Action.INSERT].force_n)  # the CAD push (a replay draws it)
     lift_xy = target
     if step.joint.type == JointType.BASE:
-        res = cell.move_linear(seat.translated((0, 0, 0.001)), speed_mps=0.05)
+        with cell.phase("place"):
+            res = cell.move_linear(seat.translated((0, 0, 0.001)), speed_mps=0.05)
     elif search_radius_m > 0:
         # touch down lightly first: a part off its mate stalls on the face, where a search still finds it
         # (the full push would shove it into the edge, jam it and push the sub-assembly away)
         light = _force_control_z(cell)  # the push alone presses
-        cell.move_compliant(
-            seat, force=(0.0, 0.0, -SEARCH_PUSH_N), speed_mps=0.03, timeout_s=0.8, stiffness=light
-        )
+        with cell.phase("place"):
+            cell.move_compliant(
+                seat, force=(0.0, 0.0, -SEARCH_PUSH_N), speed_mps=0.03, timeout_s=0.8, stiffness=light
+            )
         on_face = cell.tool_pose().position[2] > seat_z + step.joint.depth - SEARCH_ENGAGED_M
         lost = on_face and not _spiral_search(cell, search_xy or target, down, search_radius_m)
         # pushed home from where the part went in (the chamfer centres it) or the search found the mate;
@@ -175,14 +181,17 @@ def place_insert_at(
         here = (target[0], target[1]) if lost else cell.tool_pose().position
         lift_xy = (float(here[0]), float(here[1]))
         home = Pose.from_arrays((here[0], here[1], seat_z), down)
-        res = cell.move_compliant(home, force=push, speed_mps=0.03, timeout_s=2.0)
+        with cell.phase("insert"):
+            res = cell.move_compliant(home, force=push, speed_mps=0.03, timeout_s=2.0)
     else:
-        res = cell.move_compliant(seat, force=push, speed_mps=0.03, timeout_s=2.0)
+        with cell.phase("insert"):
+            res = cell.move_compliant(seat, force=push, speed_mps=0.03, timeout_s=2.0)
     reached = abs(cell.tool_pose().position[2] - seat_z) < INSERT_TOL_M
     cell.release()
     cell.set_payload(0.0)
     if Action.PRESS in prims:
-        reached, res = _press(cell, lift_xy, down, prims[Action.PRESS])
+        with cell.phase("press"):
+            reached, res = _press(cell, lift_xy, down, prims[Action.PRESS])
     cell.move_linear(Pose.from_arrays((lift_xy[0], lift_xy[1], lift_z + LIFT_M), down), speed_mps=0.25)
     return reached, res
 
@@ -199,6 +208,7 @@ def _press(cell: Cell, xy: tuple[float, float], down: Quat, press: Primitive) ->
     cell.move_linear(above, speed_mps=0.05)
     cell.grip()
     home = Pose.from_arrays((xy[0], xy[1], press.tcp_height), down)
+    cell.annotate("press_force_n", press.force_n)
     res = cell.move_compliant(home, force=(0.0, 0.0, -press.force_n), speed_mps=0.03, timeout_s=1.0)
     reached = abs(cell.tool_pose().position[2] - press.tcp_height) < INSERT_TOL_M
     cell.release()
@@ -233,14 +243,16 @@ def _spiral_search(cell: Cell, target: tuple[float, float], down: Quat, radius_m
     drops below where it stalled; whether it dropped."""
     z = cell.tool_pose().position[2]
     path = np.asarray(target) + spiral(SEARCH_PITCH_M, radius_m, SEARCH_STEP_M)
-    r = press_along(
-        cell,
-        path,
-        down,
-        SEARCH_PUSH_N,
-        SEARCH_SPEED_MPS,
-        _force_control_z(cell),
-        SEARCH_TIMEOUT_S,
-        lambda _w, x: bool(x[2] < z - SEARCH_DROP_M),
-    )
+    cell.annotate("search_push_n", SEARCH_PUSH_N)
+    with cell.phase("search"):
+        r = press_along(
+            cell,
+            path,
+            down,
+            SEARCH_PUSH_N,
+            SEARCH_SPEED_MPS,
+            _force_control_z(cell),
+            SEARCH_TIMEOUT_S,
+            lambda _w, x: bool(x[2] < z - SEARCH_DROP_M),
+        )
     return r.stopped  # the guard: it dropped

@@ -85,8 +85,10 @@ def locate(
     radius = search_radius_m
     standoff = standoff_m
     found: tuple[float, float] | None = None
-    for _ in range(1 + refine):
-        cell.move_to(camera_over(cell, xy, top_z + standoff, yaw))
+    for k in range(1 + refine):
+        # the first move is the transfer there; a refining one is what the second look costs
+        with cell.phase("look" if k else "transfer"):
+            cell.move_to(camera_over(cell, xy, top_z + standoff, yaw))
         est = top_centroid(cell.capture_depth(), top_z, xy, radius)
         if est is None:
             return found

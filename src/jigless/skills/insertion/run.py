@@ -75,6 +75,8 @@ class Run:
         self.hole = np.asarray(task.hole_xy, dtype=float)
         self._phase: str | None = None
         self._phase_t0 = cell.time
+        for name in ("contact_force_n", "push_force_n", "force_limit_n", "jam_moment_change_nm"):
+            cell.annotate(name, getattr(p, name))  # what a replay's force panel draws
 
     # ---- bookkeeping ---------------------------------------------------------------------------------
     def left(self) -> float:
@@ -190,7 +192,8 @@ class Run:
         xy = self.hole
         self.touch_down(xy, t.surface_z)
         if self.depth() <= p.drop_m:
-            found = self.press_along(xy + path, p.drop_m)
+            with self.cell.phase("search"):
+                found = self.press_along(xy + path, p.drop_m)
             self.info["search_found"] = found
             if not found:
                 return False

@@ -48,18 +48,20 @@ def run_strategy(name: str, cell: Cell, task: InsertionTask, params: InsertionPa
     fn = strategy(name)
     run = Run(cell, task, params)
     ok = aborted = False
-    try:
-        if params.localise:
-            run.phase("localise")
-            localise(run)
-        if params.tilt_touch:
-            run.phase("tilt_touch")
-            tilt_touch(run)
-        run.phase("find")
-        ok = fn(run)
-    except ForceLimit:
-        aborted = True
-    run.phase("end")
-    # let go of the contact: the arm holds where it is
-    cell.wait(0.02)
+    with cell.phase("insert"):
+        try:
+            if params.localise:
+                run.phase("localise")
+                with cell.phase("look"):
+                    localise(run)
+            if params.tilt_touch:
+                run.phase("tilt_touch")
+                tilt_touch(run)
+            run.phase("find")
+            ok = fn(run)
+        except ForceLimit:
+            aborted = True
+        run.phase("end")
+        # let go of the contact: the arm holds where it is
+        cell.wait(0.02)
     return InsertionOutcome(ok and not aborted, cell.time - run.t0, run.max_force, aborted, run.info)

@@ -1,0 +1,176 @@
+"""Replays in a report, and the failure gallery: every failed trial with its step, the evaluator's error
+against the tolerance, the skill's own claim, a render of its final state, its replay and its wrench.
+
+Filming re-runs trials (:func:`jigless.runs.replay.replay`), so a report films a bounded number of them:
+the first success and the first ``max_failures`` failures; the gallery lists every failure, with its
+pictures where it was filmed.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from jigless.report.forces import force_figure
+from jigless.report.page import Page, esc, image_tag, png_of
+from jigless.runs.replay import KINDS, Replay, config_of, replay
+from jigless.sim.evaluation import BASE_AREA_TOL_M, PLACE_TOL_TILT_DEG, PLACE_TOL_XY_M, PLACE_TOL_Z_M
+
+REPLAY_DIR = "replays"
+"""Where a report's films go, inside the run directory (``trial-<index>.mp4``)."""
+
+
+@dataclass
+class Filmed:
+    """A trial the report re-ran: its replay, film, final picture and force panel (PNG bytes)."""
+
+    replay: Replay
+    video: Path
+    final_png: bytes
+    force_png: bytes | None
+
+    @property
+    def index(self) -> int:
+        return int(self.replay.record.get("index", self.replay.line))
+
+
+def replayable(run_dir: Path, records: list[dict[str, Any]]) -> str | None:
+    """The trial kind of ``run_dir``'s records, or None when they cannot be replayed."""
+    if not records:
+        return None
+    try:
+        return config_of(run_dir, records[0])[0]
+    except Exception:
+        return None
+
+
+def choose(records: list[dict[str, Any]], kind: str, max_failures: int) -> list[int]:
+    """Line numbers to film: the first success, then the first ``max_failures`` failures."""
+    failed = KINDS[kind].failed
+    ok = [n for n, r in enumerate(records) if not failed(r)][:1]
+    bad = [n for n, r in enumerate(records) if failed(r)][:max_failures]
+    return ok + bad
+
+
+def film(
+    run_dir: Path, records: list[dict[str, Any]], lines: list[int], tick: Callable[[str], None] | None = None
+) -> list[Filmed]:
+    """Re-run and film each trial on ``lines`` into ``run_dir/replays/``."""
+    import imageio.v2 as iio
+
+    out = []
+    unique = len({r.get("index") for r in records}) == len(records)
+    for n in lines:
+        rec = records[n]
+        key = int(rec["index"]) if unique else n
+        video = run_dir / REPLAY_DIR / f"trial-{key}.mp4"
+        r = replay(run_dir, key, video)
+        buf = io.BytesIO()
+        if r.final_frame is not None:
+            iio.imwrite(buf, r.final_frame, format="png")
+        parts = [s["part"] for s in rec.get("steps", [])] or [str(rec.get("strategy", "insertion"))]
+        fig = force_figure(r.trace, r.segments, r.thresholds, parts)
+        out.append(Filmed(r, video, buf.getvalue(), None if fig is None else png_of(fig)))
+        if tick is not None:
+            tick(f"trial {key}")
+    return out
+
+
+def failure_facts(kind: str, rec: dict[str, Any]) -> list[tuple[str, str]]:
+    """What a failed trial's card says: the failed step, the evaluator's error against the tolerance, the
+    skill's claim."""
+    if kind == "insertion":
+        return [
+            ("step", "insertion"),
+            ("error x, y", f"{rec['error_xy_m'] * 1e3:.3f} mm (tolerance {PLACE_TOL_XY_M * 1e3:.1f} mm)"),
+            ("error z", f"{rec['error_z_m'] * 1e3:.3f} mm (tolerance {PLACE_TOL_Z_M * 1e3:.1f} mm)"),
+            ("strategy claimed", "in" if rec["claimed"] else "not in"),
+            ("force limit hit", "yes" if rec["aborted"] else "no"),
+            ("peak force", f"{rec['max_force_n']:.1f} N"),
+            ("error", str(rec.get("error") or "-")),
+        ]
+    steps = rec["steps"]
+    bad = next((s for s in steps if not s["place_success"]), steps[-1] if steps else None)
+    if bad is None:
+        return [("step", "none ran"), ("error", str(rec.get("error") or "-"))]
+    k = steps.index(bad) + 1
+    base = bad["joint"] == "base"
+    tol_xy = BASE_AREA_TOL_M if base else PLACE_TOL_XY_M
+    facts = [
+        (
+            "step",
+            f"{k} of the plan: {bad['part']} ({bad['joint']}"
+            + (f" into {bad['mates_with']})" if bad["mates_with"] else ")"),
+        ),
+        ("grasp", _claim(bad["grasp_claimed"], bad["grasp_success"])),
+        ("place", _claim(bad["place_claimed"], bad["place_success"])),
+        ("error x, y", f"{bad['error_xy_m'] * 1e3:.2f} mm (tolerance {tol_xy * 1e3:.1f} mm)"),
+        (
+            "error z",
+            "-" if base else f"{bad['error_z_m'] * 1e3:.2f} mm (tolerance {PLACE_TOL_Z_M * 1e3:.1f} mm)",
+        ),
+        ("tilt", f"{bad['tilt_deg']:.1f}° (tolerance {PLACE_TOL_TILT_DEG:.0f}°)"),
+    ]
+    if bad.get("reason"):
+        facts.append(("the skill says", str(bad["reason"])))
+    if rec.get("error"):
+        facts.append(("error", str(rec["error"])))
+    return facts
+
+
+def _claim(claimed: bool, ok: bool) -> str:
+    return f"claimed {'yes' if claimed else 'no'}, evaluated {'ok' if ok else 'failed'}"
+
+
+def replays_section(page: Page, filmed: list[Filmed], kind: str) -> None:
+    """The films: one success and the first failures, each with whether its re-run matched the record."""
+    page.section("replays", "Replays")
+    page.text(
+        "Each film re-runs the trial from its configuration and seed (trials are pure functions) with the "
+        "overview camera and the wrist camera inset; the caption gives the step, the phase and the "
+        "simulated time. Played at twice the simulated speed."
+    )
+    for f in filmed:
+        failed = KINDS[kind].failed(f.replay.record)
+        verdict = "failed" if failed else "succeeded"
+        match = (
+            "the re-run matches the record"
+            if f.replay.matches
+            else f"the re-run differs from the record by {f.replay.max_error_diff_m:.2e} m"
+        )
+        page.video(f.video, f"trial {f.index}: {verdict}; {match}", f"replay-{f.index}", f.final_png)
+        if f.force_png is not None and not failed:
+            page.section(f"forces-{f.index}", f"Forces of trial {f.index}", level=3)
+            page.image(f.force_png, f"contact wrench of trial {f.index}")
+
+
+def gallery_section(page: Page, records: list[dict[str, Any]], filmed: list[Filmed], kind: str) -> None:
+    """Every failed trial: a card with its facts and, where filmed, its final state, replay and wrench."""
+    failed = [(n, r) for n, r in enumerate(records) if KINDS[kind].failed(r)]
+    page.section("failures", f"Failure gallery ({len(failed)} failed of {len(records)})")
+    if not failed:
+        page.text("No trial failed.")
+        return
+    by_line = {f.replay.line: f for f in filmed}
+    for n, rec in failed:
+        idx = rec.get("index", n)
+        f = by_line.get(n)
+        rows = "".join(f"<tr><th>{esc(k)}</th><td>{esc(v)}</td></tr>" for k, v in failure_facts(kind, rec))
+        body = [f"<div class='card' id='failure-{esc(idx)}'><h3 class='bad'>trial {esc(idx)}</h3>"]
+        body.append(f"<table>{rows}</table>")
+        if f is None:
+            body.append(
+                "<p>Not filmed (the report films the first few failures; "
+                f"<code>jigless replay RUN_DIR --trial {esc(idx)}</code> films this one).</p>"
+            )
+        else:
+            body.append(f"<p><a href='#replay-{f.index}'>its replay</a></p><div class='row'>")
+            body.append(image_tag(f.final_png, f"final state of trial {idx}", 520))
+            if f.force_png is not None:
+                body.append(image_tag(f.force_png, f"contact wrench of trial {idx}", 520))
+            body.append("</div>")
+        body.append("</div>")
+        page.raw("".join(body))

@@ -1,0 +1,212 @@
+"""The report of a training run directory (what ``jigless train ...`` writes): its learning curves, its
+final figures, its checkpoints and — for the block placer (TD3) — a film of the greedy policy of the last
+checkpoint on a validation structure.
+
+Every trainer leaves its own logs (:data:`LOGS`); the curves are the figures the trainer drew
+(``learning.png``, ``fig9.png``, ``figure13.png``), redrawn here from its logs where it left none.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jigless.errors import ConfigError
+from jigless.report.page import Page, esc
+
+LOGS = ("episodes.csv", "metrics.json", "metrics.jsonl", "losses.json", "validation.csv")
+"""Files that make a directory a training run."""
+MODEL_SUFFIXES = (".pt", ".zip")
+POLICY_FPS = 15.0
+"""The block placer's control rate [Hz]: one frame per action."""
+
+
+def is_training_run(run_dir: Path) -> bool:
+    return any((run_dir / f).exists() for f in LOGS)
+
+
+def training_page(run_dir: Path, film: bool = True, tick: Callable[[str], None] | None = None) -> Page:
+    """The page of ``run_dir`` (see the module's note)."""
+    page = Page(f"jigless training run: {run_dir.name}")
+    cfg = run_dir / "config.json"
+    if cfg.exists():
+        page.section("config", "Settings")
+        page.raw(f"<pre>{esc(cfg.read_text())}</pre>")
+    page.section("curves", "Learning curves")
+    pngs = sorted(run_dir.glob("*.png"))
+    for p in pngs:
+        page.image(p.read_bytes(), p.stem)
+    if not pngs:
+        fig = _curve_from_logs(run_dir)
+        if fig is None:
+            page.text("The run left no curve and no log to draw one from.")
+        else:
+            page.figure(fig, "learning curve")
+    _metrics(page, run_dir)
+    _checkpoints(page, run_dir)
+    if film:
+        _policy_film(page, run_dir, tick)
+    return page
+
+
+def _curve_from_logs(run_dir: Path) -> Any | None:
+    import matplotlib.pyplot as plt
+
+    rows = _jsonl(run_dir / "metrics.jsonl")
+    if rows and "step" in rows[0]:
+        keys = [k for k in ("cost_mean", "position_error_mm_mean") if k in rows[0]]
+        fig, axes = plt.subplots(1, max(1, len(keys)), figsize=(10, 3.2), squeeze=False)
+        for ax, k in zip(axes[0], keys, strict=False):
+            ax.plot([r["step"] for r in rows], [r[k] for r in rows], marker="o")
+            ax.set_xlabel("environment steps")
+            ax.set_title(k)
+        return fig
+    f = run_dir / "episodes.csv"
+    if f.exists():
+        with f.open() as fh:
+            rew = [float(r["reward"]) for r in csv.DictReader(fh) if r.get("reward")]
+        if rew:
+            fig, ax = plt.subplots(figsize=(8, 3))
+            w = max(1, min(25, len(rew) // 5))
+            ax.plot(np.convolve(rew, np.ones(w) / w, mode="valid"))
+            ax.set_xlabel("episode")
+            ax.set_title(f"reward (moving mean of {w})")
+            return fig
+    return None
+
+
+def _jsonl(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    out = []
+    for line in path.read_text().splitlines():
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            break  # a line a kill cut short ends the record
+    return out
+
+
+def _metrics(page: Page, run_dir: Path) -> None:
+    final: dict[str, Any] = {}
+    if (run_dir / "metrics.json").exists():
+        final = json.loads((run_dir / "metrics.json").read_text())
+    elif rows := _jsonl(run_dir / "metrics.jsonl"):
+        final = rows[-1]
+    scalars = {k: v for k, v in final.items() if isinstance(v, int | float | str)}
+    if scalars:
+        page.section("metrics", "Final figures")
+        page.table(
+            ["measure", "value"], [[k, f"{v:.4g}" if isinstance(v, float) else v] for k, v in scalars.items()]
+        )
+
+
+def _checkpoints(page: Page, run_dir: Path) -> None:
+    files = [p for p in sorted(run_dir.rglob("*")) if p.is_file() and p.suffix in MODEL_SUFFIXES]
+    page.section("checkpoints", "Checkpoints and models")
+    if not files:
+        page.text("No checkpoint or model file in the run directory.")
+        return
+    rows: list[list[object]] = []
+    for p in files:
+        st = p.stat()
+        when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(st.st_mtime))
+        rows.append([str(p.relative_to(run_dir)), f"{st.st_size / 1e6:.2f} MB", when])
+    page.table(["file", "size", "written"], rows)
+
+
+def last_policy(run_dir: Path) -> Path | None:
+    """The block placer's newest policy in ``run_dir``: the final one, else the last checkpoint's, else
+    the best evaluation's."""
+    from jigless.training.td3_checkpoints import POLICY_NAME, checkpoints
+
+    if (run_dir / f"{POLICY_NAME}.zip").exists():
+        return run_dir / f"{POLICY_NAME}.zip"
+    found = checkpoints(run_dir)
+    if found:
+        return found[-1][1] / "model.zip"
+    best = run_dir / "best.zip"
+    return best if best.exists() else None
+
+
+def _policy_film(page: Page, run_dir: Path, tick: Callable[[str], None] | None) -> None:
+    cfg_file = run_dir / "config.json"
+    record = json.loads(cfg_file.read_text()) if cfg_file.exists() else {}
+    env = record.get("env", {})
+    policy = last_policy(run_dir) if "id" in env else None
+    page.section("policy", "The greedy policy")
+    if policy is None:
+        page.text("Films are made of block-placing (TD3) runs; this run has no such policy to film.")
+        return
+    out = run_dir / "replays" / "policy.mp4"
+    outcome, still = film_policy(policy, env, out)
+    page.video(out, f"{policy.relative_to(run_dir)} on a validation structure: {outcome}", poster=still)
+    if tick is not None:
+        tick("policy")
+
+
+def _block_cell(env: Any) -> Any:
+    """The BlockCell of a block environment (a residual one wraps the placing one as ``inner``)."""
+    e = env.unwrapped
+    while not hasattr(e, "cell") and hasattr(e, "inner"):
+        e = e.inner
+    if not hasattr(e, "cell"):
+        raise ConfigError(f"{type(env.unwrapped).__name__}: not a block environment with a cell to film")
+    return e.cell
+
+
+def film_policy(policy: Path, env_info: dict[str, Any], out: Path) -> tuple[str, bytes]:
+    """Run the SB3 ``policy`` deterministically for one episode of its environment (``env_info``: a TD3
+    run's ``config.json["env"]``) on the first validation structure, filmed into ``out``; returns what
+    the episode's final record says and a PNG of its last frame."""
+    import imageio.v2 as iio
+    import mujoco
+    from stable_baselines3 import TD3
+
+    from jigless.envs.block_place import BlockPlaceConfig, validation_structures
+    from jigless.runs.replay import open_video
+    from jigless.training.td3_eval import dataclass_from_dict, make_env
+
+    cfg = dataclass_from_dict(BlockPlaceConfig, env_info.get("config", {}))
+    env = make_env(env_info["id"], {"structures": validation_structures(cfg, 1), "config": cfg})
+    model = TD3.load(policy, device="cpu")
+    sink = open_video(out, POLICY_FPS)
+    cell = _block_cell(env)
+    cam = mujoco.MjvCamera()
+    cam.lookat[:] = (*cfg.area_centre, 0.1)
+    cam.distance, cam.azimuth, cam.elevation = 0.55, 150.0, -30.0
+    final: dict[str, Any] = {}
+    try:
+        with mujoco.Renderer(cell.model, 360, 640) as r:
+            obs, _ = env.reset(seed=0, options={"structure": 0})
+            done = False
+            while not done:
+                r.update_scene(cell.data, camera=cam)
+                sink(r.render())
+                action, _ = model.predict(obs, deterministic=True)
+                obs, _rew, term, trunc, info = env.step(action)
+                done = bool(term or trunc)
+                final = dict(info.get("final", {}))
+            r.update_scene(cell.data, camera=cam)
+            last = r.render()
+            for _ in range(int(POLICY_FPS)):
+                sink(last)
+    finally:
+        sink(None)
+        env.close()
+    buf = io.BytesIO()
+    iio.imwrite(buf, last, format="png")
+    if not final:
+        return "the episode ended without a final record", buf.getvalue()
+    nan = float("nan")
+    return (
+        f"position error {1e3 * final.get('position_error_m', nan):.1f} mm, "
+        f"orientation error {final.get('orientation_error_deg', nan):.1f}°, cost {final.get('cost', nan):.3f}"
+    ), buf.getvalue()
