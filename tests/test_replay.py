@@ -197,3 +197,25 @@ def test_a_trial_config_survives_the_record():
 
     cfg = TrialConfig("x.step", replace(CellConfig(), robot="ur5e"), "baseline", "spiral")
     assert TrialConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+
+
+def test_an_online_learning_agents_insertion_replays_from_the_agent_saved_before_it(tmp_path):
+    from jigless.runs.artmap_insertion import artmap_config, insert_once
+    from jigless.runs.campaign import append_jsonl
+    from jigless.runs.replay import register, replay
+    from jigless.samples import sample_path
+    from jigless.skills.insertion.artmap import ArtmapParams, CAAssembly
+    from jigless.training.artmap_pkb import form_pkb
+
+    params = ArtmapParams()
+    pkb = form_pkb(str(sample_path("peg004-circle")), str(sample_path("peg004-square")), params)
+    agent = CAAssembly.from_pkb(pkb, params)
+    (tmp_path / "agents").mkdir()
+    for n, offset in ((1, (1.2, 0.8)), (2, (2.5, 2.5))):  # the second starts from what the first learned
+        snap = agent.save(tmp_path / "agents" / f"chamfered_{n:02d}.json")
+        key = register(tmp_path, "artmap", artmap_config("peg004-circle", offset, n, snap.name))
+        row, _log = insert_once(agent, "peg004-circle", offset, n)
+        append_jsonl(tmp_path / "trials.jsonl", {**row, "sequence": "chamfered", "replay": key})
+    r = replay(tmp_path, 1)
+    assert r.kind == "artmap" and r.matches, (r.record, r.result)
+    assert r.result["motions"] == r.record["motions"] and len(r.trace.time_s) > 10

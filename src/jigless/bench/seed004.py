@@ -15,7 +15,8 @@
    (:func:`jigless.bench.recognition_picks.recognition_picks`).
 
 Writes ``pkb.json``, ``ekb_chamfered.json`` / ``ekb_chamferless.json`` (the agent after each sequence; a later
-run can load them, §6.2.1), ``insertions.jsonl`` (one row per insertion, as it finishes),
+run can load them, §6.2.1), ``trials.jsonl`` (one row per insertion, as it finishes, each replayable:
+``agents/`` holds the agent as it was before each one; :mod:`jigless.runs.artmap_insertion`),
 ``traces/`` (each insertion's motions and readings), ``recognition.json``,
 Figure 10 (the PKB), Figure 15 (forces, moments and motions of insertion 14), Figure 16 (the learned
 patterns), ``summary.json`` and ``results.md``.
@@ -34,18 +35,12 @@ from jigless.bench.base import Bench, Progress, option, out_option, pct
 from jigless.bench.recognition_picks import recognition_picks
 from jigless.bench.recognition_views import recognition_trials
 from jigless.bench.seeds import held_out
-from jigless.cad.shaft_hole import shaft_hole
-from jigless.envs.insertion import stage_insertion
 from jigless.errors import UnknownNameError
+from jigless.runs.artmap_insertion import artmap_config, insert_once
 from jigless.runs.campaign import append_jsonl, write_json
+from jigless.runs.replay import register
 from jigless.samples import sample_path
-from jigless.sim.config import stiff_cell
-from jigless.sim.evaluation import step_error
-from jigless.sim.staging import clamp_part
-from jigless.skills.grasp_choice import torque_minimising_grasp
-from jigless.skills.insertion import InsertionParams
-from jigless.skills.insertion.artmap import ArtmapParams, CAAssembly, InsertionLog
-from jigless.skills.insertion.run import ForceLimit, Run
+from jigless.skills.insertion.artmap import ArtmapParams, CAAssembly
 from jigless.training.artmap_pkb import form_pkb
 
 TABLE1: tuple[tuple[int, str, tuple[float, float]], ...] = (
@@ -77,10 +72,6 @@ PAPER = {
     "new_patterns_total": 9,
 }
 """What Table 1 reports."""
-
-TRUTH_TOL_M = 0.0005
-"""The evaluator accepts an insertion whose true depth is within this of the end condition's [m] (the agent
-judges its depth from the kinematics and the grasp, which may slip a little)."""
 
 
 @dataclass(frozen=True)
@@ -114,44 +105,6 @@ def _product(shape: str, chamfered: bool) -> str:
     return f"peg004-{shape}" + ("" if chamfered else "-sharp")
 
 
-def insert_once(
-    agent: CAAssembly, product: str, offset_mm: tuple[float, float], insertion: int
-) -> tuple[dict[str, Any], InsertionLog]:
-    """One insertion of ``product`` from ``offset_mm`` (peg relative to the hole, [mm]) by ``agent``, learning
-    on; returns the row (agent's log and the evaluator's verdict) and the log."""
-    sh = shaft_hole(str(sample_path(product)))
-    g = torque_minimising_grasp(sh).grasp_from_bottom_m
-    dev = (
-        -1e-3 * offset_mm[0],
-        -1e-3 * offset_mm[1],
-    )  # the block is displaced, the peg starts at the nominal
-    world, cell, task = stage_insertion(sh, stiff_cell(), g, 0.0, dev, 0.0)
-    clamp_part(world, sh.base)
-    run = Run(cell, task, InsertionParams(localise=False, tilt_touch=False, timeout_s=1e6))
-    aborted = False
-    try:
-        log = agent.insert(run, learning=True, insertion=insertion)
-    except ForceLimit:
-        log, aborted = InsertionLog(reason="force limit (50 N)"), True
-    step = sh.plan.steps[1]
-    _exy, ez, tilt = step_error(world, sh.plan, step, stiff_cell().assembly_area)
-    true_depth = sh.depth - ez
-    end = agent.params.end_fraction * sh.depth
-    ok = bool(log.success and not aborted and true_depth >= end - TRUTH_TOL_M)
-    cell.close()
-    row = {
-        "insertion": insertion,
-        "product": product,
-        "offset_mm": [round(v, 4) for v in offset_mm],
-        "success": ok,
-        "claimed": log.success,
-        "true_depth_mm": round(1e3 * true_depth, 3),
-        "tilt_deg": round(tilt, 3),
-        **log.summary(),
-    }
-    return row, log
-
-
 def seed004_bench(o: Seed004Options, progress: Progress | None = None) -> dict[str, Any]:
     """Run the protocol into ``o.out``; returns (and writes as ``summary.json``) its figures."""
     from jigless.bench import seed004_plots as plots
@@ -168,8 +121,10 @@ def seed004_bench(o: Seed004Options, progress: Progress | None = None) -> dict[s
     tick("pkb")
     traces = out / "traces"
     traces.mkdir(exist_ok=True)
-    record = out / "insertions.jsonl"
+    record = out / "trials.jsonl"
     record.unlink(missing_ok=True)
+    before = out / "agents"  # each agent as it was before an insertion: what a replay starts from
+    before.mkdir(exist_ok=True)
     sequences: dict[str, list[dict[str, Any]]] = {}
     agents: dict[str, CAAssembly] = {}
     for chamfered in (True, False) if o.chamferless else (True,):
@@ -178,8 +133,12 @@ def seed004_bench(o: Seed004Options, progress: Progress | None = None) -> dict[s
         rows = []
         for n, shape, (dx, dy) in _sequence(o.sequence):
             jx, jy = rng.uniform(-o.jitter_mm, o.jitter_mm, 2)
-            row, log = insert_once(agent, _product(shape, chamfered), (dx + jx, dy + jy), n)
+            offset = (float(dx + jx), float(dy + jy))
+            snap = agent.save(before / f"{kind}_{n:02d}.json")
+            key = register(out, "artmap", artmap_config(_product(shape, chamfered), offset, n, snap.name))
+            row, log = insert_once(agent, _product(shape, chamfered), offset, n)
             row["sequence"] = kind
+            row["replay"] = key
             rows.append(row)
             append_jsonl(record, row)
             write_json(traces / f"{kind}_{n:02d}.json", [asdict(s) for s in log.steps])
@@ -256,7 +215,7 @@ def tables(summary: dict[str, Any], o: Seed004Options) -> list[Any]:
     out: list[Any] = []
     rows = [
         r
-        for line in (Path(o.out) / "insertions.jsonl").read_text().splitlines()
+        for line in (Path(o.out) / "trials.jsonl").read_text().splitlines()
         if line.strip()
         for r in [json.loads(line)]
     ]

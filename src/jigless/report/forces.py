@@ -104,12 +104,13 @@ def force_figure(
         jam = [th for th in thresholds if th.step == k and th.name == "jam_moment_change_nm"]
         if jam:
             at.text(
-                0.01,
+                0.99,
                 0.92,
                 f"jam detection: ΔM_x,y > {jam[0].value:g} N·m per control step",
                 transform=at.transAxes,
                 fontsize=7,
                 va="top",
+                ha="right",
             )
         at.set_ylabel("torque [N·m]")
         at.set_xlabel("simulated time [s]")

@@ -71,7 +71,7 @@ def film(
         buf = io.BytesIO()
         if r.final_frame is not None:
             iio.imwrite(buf, r.final_frame, format="png")
-        parts = [s["part"] for s in rec.get("steps", [])] or [str(rec.get("strategy", "insertion"))]
+        parts = [s["part"] for s in rec.get("steps", [])] or [str(rec.get("product") or "the insertion")]
         fig = force_figure(r.trace, r.segments, r.thresholds, parts)
         out.append(Filmed(r, video, buf.getvalue(), None if fig is None else png_of(fig)))
         if tick is not None:
@@ -82,6 +82,21 @@ def film(
 def failure_facts(kind: str, rec: dict[str, Any]) -> list[tuple[str, str]]:
     """What a failed trial's card says: the failed step, the evaluator's error against the tolerance, the
     skill's claim."""
+    if kind == "artmap":
+        return [
+            (
+                "step",
+                f"insertion {rec['insertion']} of the {rec.get('sequence', '')} sequence: {rec['product']}",
+            ),
+            ("true depth", f"{rec['true_depth_mm']:.2f} mm (tilt {rec['tilt_deg']:.2f}°)"),
+            ("agent claimed", "in" if rec["claimed"] else "not in"),
+            (
+                "motions",
+                f"{rec['motions']} ({rec['alignment_motions']} alignment, {rec['recoveries']} recoveries)",
+            ),
+            ("peak force", f"{rec['peak_force_n']:.1f} N"),
+            ("the agent says", str(rec.get("reason") or "-")),
+        ]
     if kind == "insertion":
         return [
             ("step", "insertion"),

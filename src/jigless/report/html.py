@@ -19,7 +19,7 @@ from jigless.report.gallery import Filmed, choose, film, gallery_section, replay
 from jigless.report.page import Page, esc
 from jigless.report.phases import gantt, has_phases, mean_by_phase, step_bars
 from jigless.report.run_plots import plots
-from jigless.runs.campaign import read_trials
+from jigless.runs.replay import trial_records
 
 MAX_FILMED_FAILURES = 3
 """A report films the first success and at most this many failures (each costs a re-run)."""
@@ -53,7 +53,7 @@ def films_planned(run_dir: Path, max_failures: int = MAX_FILMED_FAILURES) -> int
     """How many trials :func:`write_report` will film (for a progress bar)."""
     if run_kind(run_dir) == "training" or not (run_dir / "trials.jsonl").exists():
         return 0
-    records = read_trials(run_dir / "trials.jsonl")
+    records = trial_records(run_dir)
     kind = replayable(run_dir, records)
     return 0 if kind is None else len(choose(records, kind, max_failures))
 
@@ -73,7 +73,7 @@ def write_report(
 
         return training_page(run_dir, film_trials, tick).write(run_dir / "report.html")
     page = Page(f"jigless run: {run_dir.name}")
-    records = read_trials(run_dir / "trials.jsonl") if (run_dir / "trials.jsonl").exists() else []
+    records = trial_records(run_dir) if (run_dir / "trials.jsonl").exists() else []
     if kind == "assemble":
         _assemble_results(page, run_dir, records)
     else:

@@ -180,12 +180,13 @@ def film_policy(policy: Path, env_info: dict[str, Any], out: Path) -> tuple[str,
     sink = open_video(out, POLICY_FPS)
     cell = _block_cell(env)
     cam = mujoco.MjvCamera()
-    cam.lookat[:] = (*cfg.area_centre, 0.1)
-    cam.distance, cam.azimuth, cam.elevation = 0.55, 150.0, -30.0
+    cam.distance, cam.azimuth, cam.elevation = 0.4, 45.0, -25.0
     final: dict[str, Any] = {}
     try:
         with mujoco.Renderer(cell.model, 360, 640) as r:
             obs, _ = env.reset(seed=0, options={"structure": 0})
+            pos, _quat = cell.block_poses()  # (for the camera only: the film looks at the first block)
+            cam.lookat[:] = pos[0] + np.array([0.0, 0.0, 0.05])
             done = False
             while not done:
                 r.update_scene(cell.data, camera=cam)

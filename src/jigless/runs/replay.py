@@ -7,13 +7,16 @@ physics) and checks that the re-run ends as the record says — every step's eva
 
 Where a trial's configuration is found: an ``assemble`` run's ``config.json``; a bench's
 ``replays.json`` (:func:`register`), keyed by each trial line's ``"replay"`` field. A trial kind
-(:data:`KINDS`) knows how to re-run its records and read their outcome.
+(:data:`KINDS`) knows how to re-run its records and read their outcome: ``assembly`` (assemble runs,
+bench seed000), ``insertion`` (bench seed001, insertion), ``artmap`` (bench seed004's CA-Assembly
+insertions, each from the agent saved before it).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,11 +24,14 @@ from pathlib import Path
 from typing import Any
 
 from jigless.errors import ConfigError
+from jigless.runs.artmap_insertion import replay_insertion
 from jigless.runs.campaign import read_trials, write_json
 from jigless.runs.insertion import InsertionTrialConfig, run_insertion_trial
 from jigless.runs.trial import TrialConfig, run_trial
 from jigless.sim.recording import Frame, Recorder, Threshold, Trace
 from jigless.sim.timeline import Segment
+
+log = logging.getLogger(__name__)
 
 MATCH_TOL_M = 1e-6
 """A replay matches its record when every evaluated error agrees to this [m]."""
@@ -38,24 +44,29 @@ class TrialKind:
     """How to re-run one kind of trial record.
 
     Attributes:
-        run: (configuration dict, seed, index, recorder) → the result as a trial line records it.
+        run: (run directory, configuration dict, seed, index, recorder) → the result as a trial line
+            records it.
         errors: a result's evaluated errors [m], in order (compared within :data:`MATCH_TOL_M`).
         verdicts: a result's booleans (compared exactly).
         failed: whether a record is a failed trial.
     """
 
-    run: Callable[[dict[str, Any], int, int, Recorder], dict[str, Any]]
+    run: Callable[[Path, dict[str, Any], int, int, Recorder], dict[str, Any]]
     errors: Callable[[dict[str, Any]], list[float]]
     verdicts: Callable[[dict[str, Any]], list[bool]]
     failed: Callable[[dict[str, Any]], bool]
 
 
-def _assembly(cfg: dict[str, Any], seed: int, index: int, rec: Recorder) -> dict[str, Any]:
+def _assembly(_run_dir: Path, cfg: dict[str, Any], seed: int, index: int, rec: Recorder) -> dict[str, Any]:
     return run_trial(TrialConfig.from_dict(cfg), seed, index, rec).to_dict()
 
 
-def _insertion(cfg: dict[str, Any], seed: int, index: int, rec: Recorder) -> dict[str, Any]:
+def _insertion(_run_dir: Path, cfg: dict[str, Any], seed: int, index: int, rec: Recorder) -> dict[str, Any]:
     return run_insertion_trial(InsertionTrialConfig.from_dict(cfg), seed, index, rec).to_dict()
+
+
+def _artmap(run_dir: Path, cfg: dict[str, Any], _seed: int, _index: int, rec: Recorder) -> dict[str, Any]:
+    return replay_insertion(run_dir, cfg, rec)
 
 
 KINDS: dict[str, TrialKind] = {
@@ -69,6 +80,12 @@ KINDS: dict[str, TrialKind] = {
         _insertion,
         lambda r: [r["error_xy_m"], r["error_z_m"]],
         lambda r: [bool(r["success"]), bool(r["claimed"]), bool(r["aborted"])],
+        lambda r: not r["success"],
+    ),
+    "artmap": TrialKind(
+        _artmap,
+        lambda r: [1e-3 * r["true_depth_mm"]],
+        lambda r: [bool(r["success"]), bool(r["claimed"])],
         lambda r: not r["success"],
     ),
 }
@@ -97,11 +114,22 @@ def config_key(kind: str, config: dict[str, Any]) -> str:
 
 
 def trial_records(run_dir: Path) -> list[dict[str, Any]]:
-    """The trial lines of ``run_dir/trials.jsonl``."""
+    """The trial lines of ``run_dir/trials.jsonl``: an ``assemble`` run's one per trial index (a resumed
+    run's later record of a trial replaces an earlier one), a bench's every line, in order (its
+    configurations share indices); a line an interruption cut short is skipped with a warning."""
     f = run_dir / "trials.jsonl"
     if not f.exists():
         raise ConfigError(f"{run_dir}: not a run directory with trials (no trials.jsonl)")
-    return read_trials(f)
+    if (run_dir / "config.json").exists() and not (run_dir / REPLAYS).exists():
+        return read_trials(f)
+    out = []
+    for n, line in enumerate(f.read_text().splitlines(), 1):
+        if line.strip():
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                log.warning("%s: line %d is cut short (an interrupted run); skipped", f, n)
+    return out
 
 
 def select(records: list[dict[str, Any]], trial: int) -> tuple[int, dict[str, Any]]:
@@ -184,7 +212,7 @@ def replay(
     rec = Recorder(sink if writer is not None else None, fps=fps, size=size, title=title, pictures=True)
     final = None
     try:
-        result = kind.run(cfg, int(record["seed"]), int(record.get("index", line)), rec)
+        result = kind.run(run_dir, cfg, int(record.get("seed", 0)), int(record.get("index", line)), rec)
         if rec.cell is not None:
             final = rec.render(f"final state | t = {rec.cell.time:5.1f} s")
         if writer is not None and final is not None:

@@ -155,6 +155,7 @@ class Recorder:
         add_markers(self._main.scene, self._world, self._area)
         img = np.array(self._main.render())
         self._pip.update_scene(d, camera=self._world.cam_id)
+        self._pip.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0  # (the inset: 4 ms instead of 24)
         add_markers(self._pip.scene, self._world, self._area)
         inset = self._pip.render()
         h, w = inset.shape[:2]
