@@ -35,3 +35,10 @@ def test_validation_rounds_choose_the_model_and_survive_a_resume(tmp_path):
     saved = Learner.load_net(tmp_path / "place.pt").state_dict()
     kept = torch.load(tmp_path / "checkpoint.pt", weights_only=False)["best"]["net"]
     assert all(torch.equal(saved[k], kept[k]) for k in saved)  # the chosen round's network, not the last
+
+    from jigless.report.html import write_report
+
+    write_report(tmp_path)  # a training run's report films the greedy policy of its last checkpoint
+    page = (tmp_path / "report.html").read_text()
+    assert "the greedy place policy of checkpoint.pt" in page and page.count("<video") == 1
+    assert "id='curves'" in page and "checkpoint.pt" in page

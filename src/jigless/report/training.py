@@ -142,8 +142,24 @@ def _policy_film(page: Page, run_dir: Path, tick: Callable[[str], None] | None) 
     env = record.get("env", {})
     policy = last_policy(run_dir) if "id" in env else None
     page.section("policy", "The greedy policy")
+    metrics = (
+        json.loads((run_dir / "metrics.json").read_text()) if (run_dir / "metrics.json").exists() else {}
+    )
+    if policy is None and metrics.get("run", {}).get("kind") in ("grasp", "place"):
+        if not metrics.get("product_path"):
+            page.text("This run does not name its product (trained before runs recorded it): no film.")
+            return
+        out = run_dir / "replays" / "policy.mp4"
+        outcome, still = film_q_policy(run_dir, metrics, out)
+        page.video(out, outcome, poster=still)
+        if tick is not None:
+            tick("policy")
+        return
     if policy is None:
-        page.text("Films are made of block-placing (TD3) runs; this run has no such policy to film.")
+        page.text(
+            "Films are made of policies (the TD3 block placer, the grasp and place Q-networks); this run "
+            "trained none."
+        )
         return
     out = run_dir / "replays" / "policy.mp4"
     outcome, still = film_policy(policy, env, out)
@@ -160,6 +176,60 @@ def _block_cell(env: Any) -> Any:
     if not hasattr(e, "cell"):
         raise ConfigError(f"{type(env.unwrapped).__name__}: not a block environment with a cell to film")
     return e.cell
+
+
+Q_FILM_EPISODES = 3
+"""A grasp or place run's film: this many greedy decisions on the training's end-of-run test episodes."""
+
+
+def film_q_policy(run_dir: Path, metrics: dict[str, Any], out: Path) -> tuple[str, bytes]:
+    """Film the grasp or place Q-network of ``run_dir`` — its last checkpoint's, else the saved model —
+    deciding greedily (as the skill does) on :data:`Q_FILM_EPISODES` of the test episodes the trainer
+    drew at its end; returns the caption and a PNG of the last frame."""
+    import imageio.v2 as iio
+    import numpy as np
+    import torch
+
+    from jigless.cad import analyze, read_step
+    from jigless.runs.replay import open_video
+    from jigless.sim.recording import Recorder
+    from jigless.training.q_train import TEST_STREAM, QTrainRun, env_and_learner, skill_decision
+    from jigless.training.td3_eval import dataclass_from_dict
+
+    run = dataclass_from_dict(QTrainRun, metrics["run"])
+    product = read_step(metrics["product_path"])
+    env, learner, run = env_and_learner(product, analyze(product), run)
+    ckpt = run_dir / "checkpoint.pt"
+    source = ckpt if ckpt.exists() else run_dir / f"{run.kind}.pt"
+    blob = torch.load(source, map_location="cpu", weights_only=False)
+    learner.net.load_state_dict(blob["net"])
+    learner.net.eval()
+    sink = open_video(out, 16.0)
+    rec = Recorder(sink, fps=8.0, title=f"{run_dir.name} | greedy {run.kind} policy ({source.name})")
+    rewarded, last = 0, None
+    try:
+        rec.attach(env.world, env.cfg.assembly_area, env.cell, Q_FILM_EPISODES)
+        for k in range(Q_FILM_EPISODES):
+            env.cell.observer = None  # (the staging is not filmed)
+            env.np_random = np.random.default_rng([run.seed, TEST_STREAM + k])
+            _obs, info = env.reset()
+            rec.begin_step(k, str(info.get("case", run.kind)))
+            env.cell.observer = rec
+            _obs, r, _d, _t, _i = env.step(skill_decision(env, learner, info))
+            rewarded += int(float(r) > 0)
+            last = rec.render(f"episode {k + 1}: reward {float(r):.2f}")
+            for _ in range(8):
+                sink(last)
+    finally:
+        sink(None)
+        rec.close()
+        env.close()
+    buf = io.BytesIO()
+    if last is not None:
+        iio.imwrite(buf, last, format="png")
+    what = f"the greedy {run.kind} policy of {source.name}: {rewarded} of {Q_FILM_EPISODES} test episodes"
+    what += " rewarded"
+    return what, buf.getvalue()
 
 
 def film_policy(policy: Path, env_info: dict[str, Any], out: Path) -> tuple[str, bytes]:

@@ -142,26 +142,7 @@ def train_q(
 ) -> dict[str, Any]:
     """Train into ``out_dir`` (``<kind>.pt``, ``episodes.csv``, ``metrics.json``, ``learning.png``)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    env: GraspEnv | PlaceEnv
-    if run.kind == "grasp":
-        env = GraspEnv(product, plan, cfg, run.grasp_env, restart=False)
-    elif run.kind == "place":
-        env = PlaceEnv(product, plan, cfg, run.place_env, restart=False)
-        run = replace(run, net=replace(run.net, heads=len(plan.steps) - 1))  # one head per placing step
-    else:
-        raise ConfigError(f"unknown model kind {run.kind!r}; valid: grasp, place")
-    learner = Learner(
-        run.net,
-        run.seed,
-        run.buffer,
-        run.batch,
-        run.eps_start,
-        run.eps_end,
-        run.eps_steps,
-        run.use_prior,
-        run.positive_fraction,
-        _failure_penalty(run),
-    )
+    env, learner, run = env_and_learner(product, plan, run, cfg)
     ckpt = out_dir / "checkpoint.pt"
     log = out_dir / "episodes.csv"
     val_log = out_dir / "validation.csv"
@@ -235,6 +216,7 @@ def train_q(
         "eval_success_rate": float(np.mean([r > 0 for r in rewards])) if rewards else None,
         "selected": selected,
         "run": asdict(run),
+        "product_path": str(product.source) if product.source else None,
     }
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
     plot_curve(log, out_dir / "learning.png", f"{run.kind} reward (eq. {1 if run.kind == 'grasp' else 2})")
@@ -248,6 +230,34 @@ TEST_STREAM = 10**6
 """The end's greedy tests draw their episodes from [seed, TEST_STREAM + k]."""
 VAL_STREAM = 2 * 10**6
 """Validation episodes draw from [seed, VAL_STREAM + k]."""
+
+
+def env_and_learner(
+    product: Product, plan: AssemblyPlan, run: QTrainRun, cfg: CellConfig | None = None
+) -> tuple[GraspEnv | PlaceEnv, Learner, QTrainRun]:
+    """The training environment of ``run`` (a fixed cell: no restart between episodes), a fresh learner
+    and the run with the network's heads set (the place model: one per placing step)."""
+    env: GraspEnv | PlaceEnv
+    if run.kind == "grasp":
+        env = GraspEnv(product, plan, cfg, run.grasp_env, restart=False)
+    elif run.kind == "place":
+        env = PlaceEnv(product, plan, cfg, run.place_env, restart=False)
+        run = replace(run, net=replace(run.net, heads=len(plan.steps) - 1))  # one head per placing step
+    else:
+        raise ConfigError(f"unknown model kind {run.kind!r}; valid: grasp, place")
+    learner = Learner(
+        run.net,
+        run.seed,
+        run.buffer,
+        run.batch,
+        run.eps_start,
+        run.eps_end,
+        run.eps_steps,
+        run.use_prior,
+        run.positive_fraction,
+        _failure_penalty(run),
+    )
+    return env, learner, run
 
 
 def skill_decision(
