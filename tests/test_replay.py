@@ -219,3 +219,17 @@ def test_an_online_learning_agents_insertion_replays_from_the_agent_saved_before
     r = replay(tmp_path, 1)
     assert r.kind == "artmap" and r.matches, (r.record, r.result)
     assert r.result["motions"] == r.record["motions"] and len(r.trace.time_s) > 10
+
+
+def test_a_tactile_joining_of_the_bench_replays_with_its_tactile_images(tmp_path):
+    from jigless.runs.replay import replay
+
+    out = tmp_path / "b"
+    r = run_cli(
+        "bench", "seed002-tactile", "--trials", 1, "--seed", 7, "--variants", "scripted", "--out", out
+    )
+    assert r.returncode == 0, r.stderr[-2000:]  # (a development seed)
+    assert "id='replay-0'" in (out / "report.html").read_text()
+    again = replay(out, 0)
+    assert again.kind == "joining" and again.matches, (again.record, again.result)
+    assert again.final_frame is not None and again.final_frame.shape == (360, 640, 3)

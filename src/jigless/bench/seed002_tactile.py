@@ -108,29 +108,6 @@ def _strip(frames: list[Any], reference: Any, path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def _join_trial(
-    env: Any, ctl: Any, obs: dict[str, Any], untouched: Any | None
-) -> tuple[dict[str, Any], list[tuple[float, Any]]]:
-    """One joining from the reset observation ``obs``: its evaluation with the controller's decision times,
-    and the tactile frames it saw (time [s], images); with ``untouched`` the controller sees those images."""
-    decide: list[float] = []
-    frames: list[tuple[float, Any]] = []
-    info: dict[str, Any] = {}
-    done = False
-    while not done:
-        t0 = time.perf_counter()
-        a = ctl(obs if untouched is None else {**obs, "tactile": untouched})
-        decide.append(time.perf_counter() - t0)
-        if len(frames) < 400:
-            frames.append(((len(decide) - 1) / env.cfg.cell.control_hz, obs["tactile"]))
-        obs, _r, term, trunc, info = env.step(a)
-        done = term or trunc
-    fin = dict(info["final"])
-    fin["decision_ms_mean"] = 1e3 * float(np.mean(decide))
-    fin["decision_ms_max"] = 1e3 * float(np.max(decide))
-    return fin, frames
-
-
 def _td3_trials(
     structures: list[Any], seed: int, tol: BlockJoinConfig, tick: Progress
 ) -> list[dict[str, Any]]:
@@ -182,12 +159,9 @@ def seed002_tactile_bench(o: Seed002TactileOptions, progress: Progress | None = 
     """Run the joinings into ``o.out``; returns the summary."""
     import torch
 
-    from jigless.envs.block_join import BlockJoinConfig, BlockJoinEnv, join_structures
-    from jigless.envs.join_controllers import CEMJoinConfig, CEMJoiner, ScriptedJoiner
-    from jigless.learning.tactile_model import TactileModel
     from jigless.runs.campaign import trial_seed
-    from jigless.sim.structures import TRAIN_SEED
-    from jigless.sim.tactile_render import DigitRenderer
+    from jigless.runs.joining import join_trial, joiner, joining_config, joining_set, untouched_images
+    from jigless.runs.replay import register
     from jigless.training.tactile_plots import plot_figure13
 
     tick = progress or (lambda _what: None)
@@ -198,19 +172,15 @@ def seed002_tactile_bench(o: Seed002TactileOptions, progress: Progress | None = 
             f"no tactile model at {mdir}: train one with `jigless train tactile-model --out DIR`"
         )
     record = json.loads((mdir / "train.json").read_text()) if (mdir / "train.json").is_file() else {}
-    cfg = BlockJoinConfig()
     n_train = int(record.get("data", {}).get("config", {}).get("n_structures", 200))
-    train = join_structures(n_train, TRAIN_SEED, cfg)
-    structures = join_structures(o.trials, o.seed, cfg, exclude=train)
-    env = BlockJoinEnv(structures, cfg)
-    model = TactileModel.load(mdir / "model") if any(n.startswith("cem") for n in names) else None
+    js = joining_set(mdir, n_train, o.trials, o.seed, any(n.startswith("cem") for n in names))
+    cfg, structures, env = js.cfg, js.structures, js.env
     o.out.mkdir(parents=True, exist_ok=True)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     results: dict[str, Any] = {}
-    assert cfg.cell.tactile is not None
-    reference = DigitRenderer(cfg.cell.tactile).reference()
-    untouched = np.stack([reference, reference])
+    untouched = untouched_images(cfg)
+    reference = untouched[0]
     first_planner = next((n for n in names if n.startswith("cem")), None)
     strips: set[str] = set()
     try:
@@ -222,22 +192,18 @@ def seed002_tactile_bench(o: Seed002TactileOptions, progress: Progress | None = 
                         f.write(json.dumps({"controller": name, "trial": i, **fin}) + "\n")
                 else:
                     rows = []
+                    replay = joining_config(name, mdir, n_train, o.trials, o.seed, o.contact_weight)
+                    key = register(o.out, "joining", replay)  # `jigless replay` re-runs any of them
                     for i in range(len(structures)):
                         seed = trial_seed(o.seed, i)
                         obs, _ = env.reset(seed=seed, options={"structure": i})
-                        ctl: Any = ScriptedJoiner(cfg)
-                        if name != "scripted":
-                            assert model is not None
-                            w = 0.0 if name == "cem_paper" else o.contact_weight
-                            join = CEMJoinConfig(contact_weight=w)
-                            ctl = CEMJoiner(
-                                model, structures[i], env.block, cfg, join, np.random.default_rng(seed)
-                            )
-                        fin, frames = _join_trial(
+                        ctl = joiner(name, js, i, seed, o.contact_weight)
+                        fin, frames = join_trial(
                             env, ctl, obs, untouched if name.endswith("untouched") else None
                         )
                         rows.append(fin)
-                        f.write(json.dumps({"controller": name, "trial": i, **fin}) + "\n")
+                        line = {"controller": name, "trial": i, "replay": key, **fin}
+                        f.write(json.dumps(line) + "\n")
                         f.flush()  # a killed bench keeps the trials it finished
                         kind = "success" if fin["joined"] else "failure"
                         if name == first_planner and kind not in strips:

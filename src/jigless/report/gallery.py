@@ -14,9 +14,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from jigless.errors import ConfigError
 from jigless.report.forces import force_figure
 from jigless.report.page import Page, esc, image_tag, png_of
-from jigless.runs.replay import KINDS, Replay, config_of, replay
+from jigless.runs.replay import KINDS, Replay, by_index, config_of, replay
 from jigless.sim.evaluation import BASE_AREA_TOL_M, PLACE_TOL_TILT_DEG, PLACE_TOL_XY_M, PLACE_TOL_Z_M
 
 REPLAY_DIR = "replays"
@@ -31,27 +32,48 @@ class Filmed:
     video: Path
     final_png: bytes
     force_png: bytes | None
-
-    @property
-    def index(self) -> int:
-        return int(self.replay.record.get("index", self.replay.line))
-
-
-def replayable(run_dir: Path, records: list[dict[str, Any]]) -> str | None:
-    """The trial kind of ``run_dir``'s records, or None when they cannot be replayed."""
-    if not records:
-        return None
-    try:
-        return config_of(run_dir, records[0])[0]
-    except Exception:
-        return None
+    index: int
+    """What ``jigless replay --trial`` calls the trial (its index in an assemble run, else its line); the
+    page's anchors use it."""
 
 
-def choose(records: list[dict[str, Any]], kind: str, max_failures: int) -> list[int]:
-    """Line numbers to film: the first success, then the first ``max_failures`` failures."""
-    failed = KINDS[kind].failed
-    ok = [n for n, r in enumerate(records) if not failed(r)][:1]
-    bad = [n for n, r in enumerate(records) if failed(r)][:max_failures]
+Kinds = list[str | None]
+"""Per trial record, its trial kind (:data:`jigless.runs.replay.KINDS`), None where it cannot be replayed."""
+TAGS = ("product", "skills", "sample", "phase", "sequence", "controller")
+"""A bench's fields that say which of its configurations a trial line belongs to."""
+VERDICTS = ("completed", "success", "joined")
+"""The fields that say whether a record of a kind that cannot be replayed failed."""
+
+
+def kinds_of(run_dir: Path, records: list[dict[str, Any]]) -> Kinds:
+    """Each record's trial kind (None: not replayable — a run written before replays, or a bench whose
+    trials are not recorded for it)."""
+    out: Kinds = []
+    known: dict[object, str | None] = {}
+    for rec in records:
+        key = rec.get("replay", "config.json")
+        if key not in known:
+            try:
+                known[key] = config_of(run_dir, rec)[0]
+            except ConfigError:
+                known[key] = None
+        out.append(known[key])
+    return out
+
+
+def failed(kind: str | None, rec: dict[str, Any]) -> bool:
+    """Whether ``rec`` is a failed trial (by its kind's rule, else by its verdict field)."""
+    if kind is not None:
+        return KINDS[kind].failed(rec)
+    return any(k in rec and not rec[k] for k in VERDICTS)
+
+
+def choose(records: list[dict[str, Any]], kinds: Kinds, max_failures: int) -> list[int]:
+    """Line numbers to film: the first replayable success, then the first ``max_failures`` replayable
+    failures."""
+    able = [(n, r, k) for n, (r, k) in enumerate(zip(records, kinds, strict=True)) if k is not None]
+    ok = [n for n, r, k in able if not failed(k, r)][:1]
+    bad = [n for n, r, k in able if failed(k, r)][:max_failures]
     return ok + bad
 
 
@@ -62,7 +84,7 @@ def film(
     import imageio.v2 as iio
 
     out = []
-    unique = len({r.get("index") for r in records}) == len(records)
+    unique = by_index(records)
     for n in lines:
         rec = records[n]
         key = int(rec["index"]) if unique else n
@@ -71,17 +93,27 @@ def film(
         buf = io.BytesIO()
         if r.final_frame is not None:
             iio.imwrite(buf, r.final_frame, format="png")
-        parts = [s["part"] for s in rec.get("steps", [])] or [str(rec.get("product") or "the insertion")]
+        steps = rec.get("steps")
+        parts = [s["part"] for s in steps] if isinstance(steps, list) else []
+        parts = parts or [str(rec.get("product") or rec.get("controller") or "the insertion")]
         fig = force_figure(r.trace, r.segments, r.thresholds, parts)
-        out.append(Filmed(r, video, buf.getvalue(), None if fig is None else png_of(fig)))
+        out.append(Filmed(r, video, buf.getvalue(), None if fig is None else png_of(fig), key))
         if tick is not None:
             tick(f"trial {key}")
     return out
 
 
-def failure_facts(kind: str, rec: dict[str, Any]) -> list[tuple[str, str]]:
+def failure_facts(kind: str | None, rec: dict[str, Any]) -> list[tuple[str, str]]:
     """What a failed trial's card says: the failed step, the evaluator's error against the tolerance, the
     skill's claim."""
+    if kind == "joining" or (kind is None and "joined" in rec):
+        return _joining_facts(rec)
+    if kind is None:
+        return [
+            (k, f"{v:.4g}" if isinstance(v, float) else str(v))
+            for k, v in rec.items()
+            if not isinstance(v, dict | list)
+        ]
     if kind == "artmap":
         return [
             (
@@ -136,11 +168,31 @@ def failure_facts(kind: str, rec: dict[str, Any]) -> list[tuple[str, str]]:
     return facts
 
 
+def _joining_facts(rec: dict[str, Any]) -> list[tuple[str, str]]:
+    from jigless.envs.block_join import BlockJoinConfig
+
+    tol = BlockJoinConfig()
+    return [
+        ("step", f"joining {rec.get('trial', '?')} by {rec.get('controller', '?')}"),
+        ("position error", f"{1e3 * rec['position_error_m']:.2f} mm"),
+        (
+            "lateral error",
+            f"{1e3 * rec['lateral_error_m']:.2f} mm (tolerance {1e3 * tol.lateral_tol_m:.1f} mm)",
+        ),
+        (
+            "height error",
+            f"{1e3 * rec['height_error_m']:.2f} mm (seated within {1e3 * tol.seat_tol_m:.1f} mm)",
+        ),
+        ("jammed", "yes" if rec.get("jammed") else "no"),
+        ("time", f"{rec.get('time_s', float('nan')):.1f} s"),
+    ]
+
+
 def _claim(claimed: bool, ok: bool) -> str:
     return f"claimed {'yes' if claimed else 'no'}, evaluated {'ok' if ok else 'failed'}"
 
 
-def replays_section(page: Page, filmed: list[Filmed], kind: str) -> None:
+def replays_section(page: Page, filmed: list[Filmed]) -> None:
     """The films: one success and the first failures, each with whether its re-run matched the record."""
     page.section("replays", "Replays")
     page.text(
@@ -149,34 +201,39 @@ def replays_section(page: Page, filmed: list[Filmed], kind: str) -> None:
         "simulated time. Played at twice the simulated speed."
     )
     for f in filmed:
-        failed = KINDS[kind].failed(f.replay.record)
-        verdict = "failed" if failed else "succeeded"
+        bad = failed(f.replay.kind, f.replay.record)
+        verdict = "failed" if bad else "succeeded"
         match = (
             "the re-run matches the record"
             if f.replay.matches
             else f"the re-run differs from the record by {f.replay.max_error_diff_m:.2e} m"
         )
         page.video(f.video, f"trial {f.index}: {verdict}; {match}", f"replay-{f.index}", f.final_png)
-        if f.force_png is not None and not failed:
+        if f.force_png is not None and not bad:
             page.section(f"forces-{f.index}", f"Forces of trial {f.index}", level=3)
             page.image(f.force_png, f"contact wrench of trial {f.index}")
 
 
-def gallery_section(page: Page, records: list[dict[str, Any]], filmed: list[Filmed], kind: str) -> None:
+def gallery_section(page: Page, records: list[dict[str, Any]], kinds: Kinds, filmed: list[Filmed]) -> None:
     """Every failed trial: a card with its facts and, where filmed, its final state, replay and wrench."""
-    failed = [(n, r) for n, r in enumerate(records) if KINDS[kind].failed(r)]
-    page.section("failures", f"Failure gallery ({len(failed)} failed of {len(records)})")
-    if not failed:
+    bad = [(n, r, k) for n, (r, k) in enumerate(zip(records, kinds, strict=True)) if failed(k, r)]
+    page.section("failures", f"Failure gallery ({len(bad)} failed of {len(records)})")
+    if not bad:
         page.text("No trial failed.")
         return
     by_line = {f.replay.line: f for f in filmed}
-    for n, rec in failed:
-        idx = rec.get("index", n)
+    named = by_index(records)
+    for n, rec, kind in bad:
+        idx = rec["index"] if named else n  # (what `jigless replay --trial` calls it)
         f = by_line.get(n)
         rows = "".join(f"<tr><th>{esc(k)}</th><td>{esc(v)}</td></tr>" for k, v in failure_facts(kind, rec))
-        body = [f"<div class='card' id='failure-{esc(idx)}'><h3 class='bad'>trial {esc(idx)}</h3>"]
+        tags = " · ".join(str(rec[k]) for k in TAGS if k in rec)
+        title = f"trial {idx}" if named else f"line {n} of trials.jsonl" + (f" ({tags})" if tags else "")
+        body = [f"<div class='card' id='failure-{esc(idx)}'><h3 class='bad'>{esc(title)}</h3>"]
         body.append(f"<table>{rows}</table>")
-        if f is None:
+        if f is None and kind is None:
+            body.append("<p>Not replayable: this trial's configuration is not recorded.</p>")
+        elif f is None:
             body.append(
                 "<p>Not filmed (the report films the first few failures; "
                 f"<code>jigless replay RUN_DIR --trial {esc(idx)}</code> films this one).</p>"

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from jigless.errors import ConfigError
-from jigless.report.gallery import Filmed, choose, film, gallery_section, replayable, replays_section
+from jigless.report.gallery import Filmed, choose, film, gallery_section, kinds_of, replays_section
 from jigless.report.page import Page, esc
 from jigless.report.phases import gantt, has_phases, mean_by_phase, step_bars
 from jigless.report.run_plots import plots
@@ -54,8 +54,7 @@ def films_planned(run_dir: Path, max_failures: int = MAX_FILMED_FAILURES) -> int
     if run_kind(run_dir) == "training" or not (run_dir / "trials.jsonl").exists():
         return 0
     records = trial_records(run_dir)
-    kind = replayable(run_dir, records)
-    return 0 if kind is None else len(choose(records, kind, max_failures))
+    return len(choose(records, kinds_of(run_dir, records), max_failures))
 
 
 def write_report(
@@ -79,20 +78,14 @@ def write_report(
     else:
         page.section("results", "Results")
         page.raw(f"<pre>{esc((run_dir / 'results.md').read_text())}</pre>")
-    trial_kind = replayable(run_dir, records)
+    kinds = kinds_of(run_dir, records)
     filmed: list[Filmed] = []
-    if trial_kind is not None and film_trials:
-        filmed = film(run_dir, records, choose(records, trial_kind, max_failures), tick)
-        replays_section(page, filmed, trial_kind)
-    _time_section(page, [r for r in records if "steps" in r])
-    if trial_kind is not None:
-        gallery_section(page, records, filmed, trial_kind)
-    elif records:
-        page.section("failures", "Failure gallery")
-        page.text(
-            "This run's trials cannot be replayed (a run written before replays, or a bench that does "
-            "not record its trials' configurations), so the gallery is empty."
-        )
+    if any(k is not None for k in kinds) and film_trials:
+        filmed = film(run_dir, records, choose(records, kinds, max_failures), tick)
+        replays_section(page, filmed)
+    _time_section(page, [r for r in records if isinstance(r.get("steps"), list)])  # (assembly trials)
+    if records:
+        gallery_section(page, records, kinds, filmed)
     if kind == "assemble":
         _assemble_plots(page, run_dir, records, image_png)
     else:

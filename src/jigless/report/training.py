@@ -9,7 +9,6 @@ Every trainer leaves its own logs (:data:`LOGS`); the curves are the figures the
 from __future__ import annotations
 
 import csv
-import io
 import json
 import time
 from collections.abc import Callable
@@ -18,7 +17,6 @@ from typing import Any
 
 import numpy as np
 
-from jigless.errors import ConfigError
 from jigless.report.page import Page, esc
 
 LOGS = ("episodes.csv", "metrics.json", "metrics.jsonl", "losses.json", "validation.csv")
@@ -168,16 +166,6 @@ def _policy_film(page: Page, run_dir: Path, tick: Callable[[str], None] | None) 
         tick("policy")
 
 
-def _block_cell(env: Any) -> Any:
-    """The BlockCell of a block environment (a residual one wraps the placing one as ``inner``)."""
-    e = env.unwrapped
-    while not hasattr(e, "cell") and hasattr(e, "inner"):
-        e = e.inner
-    if not hasattr(e, "cell"):
-        raise ConfigError(f"{type(env.unwrapped).__name__}: not a block environment with a cell to film")
-    return e.cell
-
-
 Q_FILM_EPISODES = 3
 """A grasp or place run's film: this many greedy decisions on the training's end-of-run test episodes."""
 
@@ -186,11 +174,11 @@ def film_q_policy(run_dir: Path, metrics: dict[str, Any], out: Path) -> tuple[st
     """Film the grasp or place Q-network of ``run_dir`` — its last checkpoint's, else the saved model —
     deciding greedily (as the skill does) on :data:`Q_FILM_EPISODES` of the test episodes the trainer
     drew at its end; returns the caption and a PNG of the last frame."""
-    import imageio.v2 as iio
     import numpy as np
     import torch
 
     from jigless.cad import analyze, read_step
+    from jigless.runs.block_episode import png
     from jigless.runs.replay import open_video
     from jigless.sim.recording import Recorder
     from jigless.training.q_train import TEST_STREAM, QTrainRun, env_and_learner, skill_decision
@@ -224,23 +212,20 @@ def film_q_policy(run_dir: Path, metrics: dict[str, Any], out: Path) -> tuple[st
         sink(None)
         rec.close()
         env.close()
-    buf = io.BytesIO()
-    if last is not None:
-        iio.imwrite(buf, last, format="png")
+    still = png(last) if last is not None else b""
     what = f"the greedy {run.kind} policy of {source.name}: {rewarded} of {Q_FILM_EPISODES} test episodes"
     what += " rewarded"
-    return what, buf.getvalue()
+    return what, still
 
 
 def film_policy(policy: Path, env_info: dict[str, Any], out: Path) -> tuple[str, bytes]:
     """Run the SB3 ``policy`` deterministically for one episode of its environment (``env_info``: a TD3
     run's ``config.json["env"]``) on the first validation structure, filmed into ``out``; returns what
     the episode's final record says and a PNG of its last frame."""
-    import imageio.v2 as iio
-    import mujoco
     from stable_baselines3 import TD3
 
     from jigless.envs.block_place import BlockPlaceConfig, validation_structures
+    from jigless.runs.block_episode import film_episode, png
     from jigless.runs.replay import open_video
     from jigless.training.td3_eval import dataclass_from_dict, make_env
 
@@ -248,36 +233,18 @@ def film_policy(policy: Path, env_info: dict[str, Any], out: Path) -> tuple[str,
     env = make_env(env_info["id"], {"structures": validation_structures(cfg, 1), "config": cfg})
     model = TD3.load(policy, device="cpu")
     sink = open_video(out, POLICY_FPS)
-    cell = _block_cell(env)
-    cam = mujoco.MjvCamera()
-    cam.distance, cam.azimuth, cam.elevation = 0.4, 45.0, -25.0
-    final: dict[str, Any] = {}
     try:
-        with mujoco.Renderer(cell.model, 360, 640) as r:
-            obs, _ = env.reset(seed=0, options={"structure": 0})
-            pos, _quat = cell.block_poses()  # (for the camera only: the film looks at the first block)
-            cam.lookat[:] = pos[0] + np.array([0.0, 0.0, 0.05])
-            done = False
-            while not done:
-                r.update_scene(cell.data, camera=cam)
-                sink(r.render())
-                action, _ = model.predict(obs, deterministic=True)
-                obs, _rew, term, trunc, info = env.step(action)
-                done = bool(term or trunc)
-                final = dict(info.get("final", {}))
-            r.update_scene(cell.data, camera=cam)
-            last = r.render()
-            for _ in range(int(POLICY_FPS)):
-                sink(last)
+        ep = film_episode(
+            env, lambda obs: model.predict(obs, deterministic=True)[0], 0, 0, sink, cfg.cell.control_hz
+        )
     finally:
         sink(None)
         env.close()
-    buf = io.BytesIO()
-    iio.imwrite(buf, last, format="png")
+    final = ep.final
     if not final:
-        return "the episode ended without a final record", buf.getvalue()
+        return "the episode ended without a final record", png(ep.last)
     nan = float("nan")
     return (
         f"position error {1e3 * final.get('position_error_m', nan):.1f} mm, "
         f"orientation error {final.get('orientation_error_deg', nan):.1f}°, cost {final.get('cost', nan):.3f}"
-    ), buf.getvalue()
+    ), png(ep.last)

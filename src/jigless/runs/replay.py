@@ -9,7 +9,7 @@ Where a trial's configuration is found: an ``assemble`` run's ``config.json``; a
 ``replays.json`` (:func:`register`), keyed by each trial line's ``"replay"`` field. A trial kind
 (:data:`KINDS`) knows how to re-run its records and read their outcome: ``assembly`` (assemble runs,
 bench seed000), ``insertion`` (bench seed001, insertion), ``artmap`` (bench seed004's CA-Assembly
-insertions, each from the agent saved before it).
+insertions, each from the agent saved before it), ``joining`` (bench seed002-tactile's joinings).
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from jigless.errors import ConfigError
 from jigless.runs.artmap_insertion import replay_insertion
 from jigless.runs.campaign import read_trials, write_json
 from jigless.runs.insertion import InsertionTrialConfig, run_insertion_trial
+from jigless.runs.joining import replay_joining
 from jigless.runs.trial import TrialConfig, run_trial
 from jigless.sim.recording import Frame, Recorder, Threshold, Trace
 from jigless.sim.timeline import Segment
@@ -44,29 +45,35 @@ class TrialKind:
     """How to re-run one kind of trial record.
 
     Attributes:
-        run: (run directory, configuration dict, seed, index, recorder) → the result as a trial line
-            records it.
+        run: (run directory, configuration dict, the trial's record, recorder) → the result as a trial
+            line records it. A kind without a Cell (a block environment's episode) films through the
+            recorder's sink itself and leaves its last frame in ``recorder.last_frame``.
         errors: a result's evaluated errors [m], in order (compared within :data:`MATCH_TOL_M`).
         verdicts: a result's booleans (compared exactly).
         failed: whether a record is a failed trial.
     """
 
-    run: Callable[[Path, dict[str, Any], int, int, Recorder], dict[str, Any]]
+    run: Callable[[Path, dict[str, Any], dict[str, Any], Recorder], dict[str, Any]]
     errors: Callable[[dict[str, Any]], list[float]]
     verdicts: Callable[[dict[str, Any]], list[bool]]
     failed: Callable[[dict[str, Any]], bool]
 
 
-def _assembly(_run_dir: Path, cfg: dict[str, Any], seed: int, index: int, rec: Recorder) -> dict[str, Any]:
-    return run_trial(TrialConfig.from_dict(cfg), seed, index, rec).to_dict()
+def _assembly(_run_dir: Path, cfg: dict[str, Any], record: dict[str, Any], rec: Recorder) -> dict[str, Any]:
+    return run_trial(TrialConfig.from_dict(cfg), int(record["seed"]), int(record["index"]), rec).to_dict()
 
 
-def _insertion(_run_dir: Path, cfg: dict[str, Any], seed: int, index: int, rec: Recorder) -> dict[str, Any]:
-    return run_insertion_trial(InsertionTrialConfig.from_dict(cfg), seed, index, rec).to_dict()
+def _insertion(_run_dir: Path, cfg: dict[str, Any], record: dict[str, Any], rec: Recorder) -> dict[str, Any]:
+    config = InsertionTrialConfig.from_dict(cfg)
+    return run_insertion_trial(config, int(record["seed"]), int(record["index"]), rec).to_dict()
 
 
-def _artmap(run_dir: Path, cfg: dict[str, Any], _seed: int, _index: int, rec: Recorder) -> dict[str, Any]:
+def _artmap(run_dir: Path, cfg: dict[str, Any], _record: dict[str, Any], rec: Recorder) -> dict[str, Any]:
     return replay_insertion(run_dir, cfg, rec)
+
+
+def _joining(_run_dir: Path, cfg: dict[str, Any], record: dict[str, Any], rec: Recorder) -> dict[str, Any]:
+    return replay_joining(cfg, int(record["trial"]), rec)
 
 
 KINDS: dict[str, TrialKind] = {
@@ -87,6 +94,12 @@ KINDS: dict[str, TrialKind] = {
         lambda r: [1e-3 * r["true_depth_mm"]],
         lambda r: [bool(r["success"]), bool(r["claimed"])],
         lambda r: not r["success"],
+    ),
+    "joining": TrialKind(
+        _joining,
+        lambda r: [r["position_error_m"], r["lateral_error_m"], r["height_error_m"]],
+        lambda r: [bool(r["joined"]), bool(r["jammed"])],
+        lambda r: not r["joined"],
     ),
 }
 """Trial kinds that can be replayed, by the name a run directory records."""
@@ -132,12 +145,19 @@ def trial_records(run_dir: Path) -> list[dict[str, Any]]:
     return out
 
 
+def by_index(records: list[dict[str, Any]]) -> bool:
+    """Whether trials are named by their ``index`` (every record has one, no two the same: an
+    ``assemble`` run), else by their line."""
+    idx = [r.get("index") for r in records]
+    return None not in idx and len(set(idx)) == len(idx)
+
+
 def select(records: list[dict[str, Any]], trial: int) -> tuple[int, dict[str, Any]]:
     """(line number, record) of trial ``trial``: the record with that ``index`` where the indices are
     unique (an ``assemble`` run), else the ``trial``-th line (0-based; a bench that runs several
     configurations)."""
-    idx = [int(r.get("index", -1)) for r in records]
-    if len(set(idx)) == len(idx):
+    if by_index(records):
+        idx = [int(r["index"]) for r in records]
         for n, r in enumerate(records):
             if r.get("index") == trial:
                 return n, r
@@ -212,10 +232,12 @@ def replay(
     rec = Recorder(sink if writer is not None else None, fps=fps, size=size, title=title, pictures=True)
     final = None
     try:
-        result = kind.run(run_dir, cfg, int(record.get("seed", 0)), int(record.get("index", line)), rec)
+        result = kind.run(run_dir, cfg, record, rec)
         if rec.cell is not None:
             final = rec.render(f"final state | t = {rec.cell.time:5.1f} s")
-        if writer is not None and final is not None:
+        else:  # (a block episode films itself, its final state held)
+            final = rec.last_frame
+        if writer is not None and final is not None and rec.cell is not None:
             for _ in range(max(1, round(fps * speed))):  # hold the final state for a second
                 writer(final)
     finally:

@@ -96,6 +96,8 @@ class Recorder:
         self.trace = Trace()
         self.thresholds: list[Threshold] = []
         self.frames = 0
+        self.last_frame: Frame | None = None
+        """The last frame of a film made without a cell (a block episode's)."""
         self.step, self.part, self.steps = -1, "", 0
         self._next_t = 0.0
         self._world: World | None = None
@@ -157,12 +159,7 @@ class Recorder:
         self._pip.update_scene(d, camera=self._world.cam_id)
         self._pip.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0  # (the inset: 4 ms instead of 24)
         add_markers(self._pip.scene, self._world, self._area)
-        inset = self._pip.render()
-        h, w = inset.shape[:2]
-        x0, y0 = img.shape[1] - w - 8, 8
-        img[y0 - 2 : y0 + h + 2, x0 - 2 : x0 + w + 2] = 255
-        img[y0 : y0 + h, x0 : x0 + w] = inset
-        _text(img, "wrist camera", (x0 + 4, y0 + h - 6), 0.4)
+        put_inset(img, self._pip.render(), "wrist camera")
         if caption is None:
             phase = self._cell.timeline.current if self._cell is not None else ""
             step = f"step {self.step + 1}/{self.steps} {self.part}" if self.step >= 0 else "start"
@@ -177,6 +174,65 @@ class Recorder:
             if r is not None:
                 r.close()
         self._main = self._pip = None
+
+
+class SceneFilm:
+    """Films a MuJoCo model without a :class:`~jigless.sim.cell.Cell` (the block cells of seed 002) from a
+    free camera: each :meth:`frame` renders the present state with a caption and an optional inset (the
+    tactile images) and hands it to the sink.
+
+    Args:
+        model, data: what to film.
+        sink: receives each frame.
+        lookat: the camera's target (world) [m]; distance [m], azimuth and elevation [deg].
+        size: (width, height) [px]; title: written on every frame.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        sink: Callable[[Frame], None],
+        lookat: NDArray[np.float64],
+        distance: float = 0.4,
+        azimuth: float = 45.0,
+        elevation: float = -25.0,
+        size: tuple[int, int] = (640, 360),
+        title: str = "",
+    ) -> None:
+        self.data, self.sink, self.title = data, sink, title
+        self.frames = 0
+        self._r = mujoco.Renderer(model, size[1], size[0])
+        self._cam = mujoco.MjvCamera()
+        self._cam.lookat[:] = lookat
+        self._cam.distance, self._cam.azimuth, self._cam.elevation = distance, azimuth, elevation
+
+    def frame(self, caption: str, inset: Frame | None = None, label: str = "", emit: bool = True) -> Frame:
+        """Render the present state (and hand it to the sink unless ``emit`` is False)."""
+        self._r.update_scene(self.data, camera=self._cam)
+        img = np.array(self._r.render())
+        if inset is not None:
+            put_inset(img, inset, label)
+        if self.title:
+            _text(img, self.title, (10, 22), 0.55)
+        _text(img, caption, (10, img.shape[0] - 12), 0.6)
+        if emit:
+            self.sink(img)
+            self.frames += 1
+        return img
+
+    def close(self) -> None:
+        self._r.close()
+
+
+def put_inset(img: Frame, inset: Frame, label: str) -> None:
+    """Draw ``inset`` in a white frame at the top right of ``img``, ``label`` at its bottom left."""
+    h, w = inset.shape[:2]
+    x0, y0 = img.shape[1] - w - 8, 8
+    img[y0 - 2 : y0 + h + 2, x0 - 2 : x0 + w + 2] = 255
+    img[y0 : y0 + h, x0 : x0 + w] = inset
+    if label:
+        _text(img, label, (x0 + 4, y0 + h - 6), 0.4)
 
 
 def _text(img: Frame, s: str, org: tuple[int, int], scale: float) -> None:
