@@ -35,6 +35,8 @@ class Filmed:
     index: int
     """What ``jigless replay --trial`` calls the trial (its index in an assemble run, else its line); the
     page's anchors use it."""
+    name: str
+    """``trial K`` or ``line K`` (of a bench's trials.jsonl)."""
 
 
 Kinds = list[str | None]
@@ -97,7 +99,8 @@ def film(
         parts = [s["part"] for s in steps] if isinstance(steps, list) else []
         parts = parts or [str(rec.get("product") or rec.get("controller") or "the insertion")]
         fig = force_figure(r.trace, r.segments, r.thresholds, parts)
-        out.append(Filmed(r, video, buf.getvalue(), None if fig is None else png_of(fig), key))
+        name = f"trial {key}" if unique else f"line {key}"
+        out.append(Filmed(r, video, buf.getvalue(), None if fig is None else png_of(fig), key, name))
         if tick is not None:
             tick(f"trial {key}")
     return out
@@ -196,9 +199,10 @@ def replays_section(page: Page, filmed: list[Filmed]) -> None:
     """The films: one success and the first failures, each with whether its re-run matched the record."""
     page.section("replays", "Replays")
     page.text(
-        "Each film re-runs the trial from its configuration and seed (trials are pure functions) with the "
-        "overview camera and the wrist camera inset; the caption gives the step, the phase and the "
-        "simulated time. Played at twice the simulated speed."
+        "Each film re-runs the trial from its configuration and seed (trials are pure functions). A trial of "
+        "the robot cell: the overview camera with the wrist camera inset, the step, phase and simulated time "
+        "in the caption, played at twice the simulated speed; a block episode: a camera on the blocks with "
+        "the fingers' tactile images inset, one frame per control step."
     )
     for f in filmed:
         bad = failed(f.replay.kind, f.replay.record)
@@ -208,10 +212,10 @@ def replays_section(page: Page, filmed: list[Filmed]) -> None:
             if f.replay.matches
             else f"the re-run differs from the record by {f.replay.max_error_diff_m:.2e} m"
         )
-        page.video(f.video, f"trial {f.index}: {verdict}; {match}", f"replay-{f.index}", f.final_png)
+        page.video(f.video, f"{f.name}: {verdict}; {match}", f"replay-{f.index}", f.final_png)
         if f.force_png is not None and not bad:
-            page.section(f"forces-{f.index}", f"Forces of trial {f.index}", level=3)
-            page.image(f.force_png, f"contact wrench of trial {f.index}")
+            page.section(f"forces-{f.index}", f"Forces of {f.name}", level=3)
+            page.image(f.force_png, f"contact wrench of {f.name}")
 
 
 def gallery_section(page: Page, records: list[dict[str, Any]], kinds: Kinds, filmed: list[Filmed]) -> None:

@@ -228,7 +228,7 @@ def replay(
         if progress is not None and rec.cell is not None:
             progress(float(rec.cell.time))
 
-    title = f"{run_dir.name} | trial {record.get('index', line)}"
+    title = f"{run_dir.name} | " + (f"trial {record['index']}" if by_index(records) else f"line {line}")
     rec = Recorder(sink if writer is not None else None, fps=fps, size=size, title=title, pictures=True)
     final = None
     try:
