@@ -348,6 +348,12 @@ def test_bench_seed002_evaluates_the_shipped_policy_and_the_servo_on_both_sets(t
     assert set(summary["sets"]) == {"test", "held_out", "servo_held_out"}
     assert all(summary["sets"][k]["episodes"] == 4 for k in summary["sets"])
     assert summary["position_error_mm_mean"] == summary["sets"]["held_out"]["position_error_mm_mean"]
-    rows = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
+    rows = [json.loads(x) for x in (out / "trials.jsonl").read_text().splitlines()]
     assert len(rows) == 12 and {r["set"] for r in rows} == set(summary["sets"])
     assert "the servo alone" in (out / "results.md").read_text()
+    from jigless.runs.replay import replay
+
+    for line in (4, 8):  # a held-out episode of the policy, and of the servo alone
+        again = replay(out, line)
+        assert again.kind == "td3" and again.matches, (again.record, again.result)  # the bench's actions
+    assert "id='replays'" in (out / "report.html").read_text()

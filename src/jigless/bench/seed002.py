@@ -14,7 +14,7 @@ and, as the baseline, the observation-only servo alone (:class:`jigless.envs.blo
 residual environment's zero policy) on the same held-out structures and seeds (``servo_held_out``).
 
 The environment is rebuilt from the policy's record (``td3_blockplace.json`` next to it, written by
-``jigless train td3``): its structure counts and ``BlockPlaceConfig``. Writes ``episodes.jsonl`` (one row per
+``jigless train td3``): its structure counts and ``BlockPlaceConfig``. Writes ``trials.jsonl`` (one row per
 episode), ``fig9.png`` (Figure 9 of the shipped run, from its record), ``summary.json`` and ``results.md``.
 """
 
@@ -85,17 +85,6 @@ def _tick(tick: Progress, name: str, _done: int) -> None:
     tick(name)
 
 
-class ZeroResidual:
-    """The residual environment's zero policy: the observation-only servo alone (the baseline)."""
-
-    def predict(self, observation: Any, *, deterministic: bool = True) -> tuple[Any, None]:
-        import numpy as np
-
-        from jigless.envs.block_residual import zero_correction
-
-        return np.stack([zero_correction(o) for o in observation]), None
-
-
 def _total(o: Seed002Options) -> int | None:
     return 3 * o.episodes if policy_path(o).is_file() else None  # (no bar before a missing file's error)
 
@@ -106,6 +95,9 @@ def seed002_bench(o: Seed002Options, progress: Progress | None = None) -> dict[s
     from stable_baselines3 import TD3
 
     from jigless.envs.block_place import BlockPlaceConfig, task_structures, train_test_structures
+    from jigless.envs.block_residual import ZeroResidual
+    from jigless.runs.replay import register
+    from jigless.runs.td3_episode import td3_config
     from jigless.training.td3_eval import (
         BLOCK_PLACE_IDS,
         RESIDUAL_ID,
@@ -132,7 +124,7 @@ def seed002_bench(o: Seed002Options, progress: Progress | None = None) -> dict[s
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     results: dict[str, dict[str, Any]] = {}
-    rows = o.out / "episodes.jsonl"
+    rows = o.out / "trials.jsonl"
     try:
         model = TD3.load(path, device="cpu")
         with rows.open("w") as f:
@@ -150,8 +142,9 @@ def seed002_bench(o: Seed002Options, progress: Progress | None = None) -> dict[s
                     )
                 finally:
                     close_quietly(envs)
+                key = register(o.out, "td3", td3_config(path, name, o.episodes, o.seed, o.n_envs))
                 for i, fin in enumerate(finals):
-                    f.write(json.dumps({"set": name, "structure": i, **fin}) + "\n")
+                    f.write(json.dumps({"set": name, "structure": i, "replay": key, **fin}) + "\n")
                 results[name] = summarize(finals)
     finally:
         torch.set_num_threads(threads)

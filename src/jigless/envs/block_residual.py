@@ -47,6 +47,13 @@ def zero_correction(_obs: NDArray[np.floating]) -> NDArray[np.float32]:
     return np.zeros(ACTION_DIM, dtype=np.float32)
 
 
+class ZeroResidual:
+    """The residual environment's zero policy: the observation-only servo alone (the baseline)."""
+
+    def predict(self, observation: Any, *, deterministic: bool = True) -> tuple[Any, None]:
+        return np.stack([zero_correction(o) for o in observation]), None
+
+
 def _rotvec(v: NDArray[np.float64]) -> NDArray[np.float64]:
     """The rotation matrix of the rotation vector ``v`` [rad] (Rodrigues)."""
     th = float(np.linalg.norm(v))

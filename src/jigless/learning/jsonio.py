@@ -5,8 +5,11 @@ from __future__ import annotations
 
 import json
 import os
+import typing
+from collections.abc import Mapping
+from dataclasses import fields, is_dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from jigless.errors import ConfigError
 
@@ -30,3 +33,23 @@ def load_json(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
     if not isinstance(d, dict):
         raise ConfigError(f"{path}: not {what}")
     return d
+
+
+T = TypeVar("T")
+
+
+def dataclass_from_dict(cls: type[T], d: Mapping[str, Any]) -> T:
+    """``cls`` (a dataclass) from its ``asdict`` form: nested dataclass fields rebuilt, lists back to tuples;
+    an unknown key is a ConfigError."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+    if set(d) - names:
+        raise ConfigError(f"unknown {cls.__name__} fields {sorted(set(d) - names)}")
+    kw: dict[str, Any] = {}
+    for k, v in d.items():
+        t = hints[k]
+        if isinstance(t, type) and is_dataclass(t) and isinstance(v, Mapping):
+            kw[k] = dataclass_from_dict(t, v)
+        else:
+            kw[k] = tuple(v) if isinstance(v, list) else v
+    return cls(**kw)

@@ -111,6 +111,14 @@ def failure_facts(kind: str | None, rec: dict[str, Any]) -> list[tuple[str, str]
     skill's claim."""
     if kind == "joining" or (kind is None and "joined" in rec):
         return _joining_facts(rec)
+    if kind == "td3":
+        return [
+            ("step", f"episode {rec['structure']} of the {rec['set']} set"),
+            ("position error", f"{1e3 * rec['position_error_m']:.2f} mm (placed within 8 mm; a fit 2 mm)"),
+            ("orientation error", f"{rec['orientation_error_deg']:.2f}°"),
+            ("first block moved", f"{1e3 * rec['first_block_displacement_m']:.2f} mm"),
+            ("cost", f"{rec['cost']:.3f}"),
+        ]
     if kind is None:
         return [
             (k, f"{v:.4g}" if isinstance(v, float) else str(v))

@@ -57,7 +57,9 @@ def training_page(run_dir: Path, film: bool = True, tick: Callable[[str], None] 
 def _curve_from_logs(run_dir: Path) -> Any | None:
     import matplotlib.pyplot as plt
 
-    rows = _jsonl(run_dir / "metrics.jsonl")
+    from jigless.training.td3_checkpoints import read_metrics
+
+    rows = read_metrics(run_dir / "metrics.jsonl")
     if rows and "step" in rows[0]:
         keys = [k for k in ("cost_mean", "position_error_mm_mean") if k in rows[0]]
         fig, axes = plt.subplots(1, max(1, len(keys)), figsize=(10, 3.2), squeeze=False)
@@ -80,23 +82,13 @@ def _curve_from_logs(run_dir: Path) -> Any | None:
     return None
 
 
-def _jsonl(path: Path) -> list[dict[str, Any]]:
-    if not path.exists():
-        return []
-    out = []
-    for line in path.read_text().splitlines():
-        try:
-            out.append(json.loads(line))
-        except json.JSONDecodeError:
-            break  # a line a kill cut short ends the record
-    return out
-
-
 def _metrics(page: Page, run_dir: Path) -> None:
+    from jigless.training.td3_checkpoints import read_metrics
+
     final: dict[str, Any] = {}
     if (run_dir / "metrics.json").exists():
         final = json.loads((run_dir / "metrics.json").read_text())
-    elif rows := _jsonl(run_dir / "metrics.jsonl"):
+    elif rows := read_metrics(run_dir / "metrics.jsonl"):
         final = rows[-1]
     scalars = {k: v for k, v in final.items() if isinstance(v, int | float | str)}
     if scalars:

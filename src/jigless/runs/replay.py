@@ -9,7 +9,8 @@ Where a trial's configuration is found: an ``assemble`` run's ``config.json``; a
 ``replays.json`` (:func:`register`), keyed by each trial line's ``"replay"`` field. A trial kind
 (:data:`KINDS`) knows how to re-run its records and read their outcome: ``assembly`` (assemble runs,
 bench seed000), ``insertion`` (bench seed001, insertion), ``artmap`` (bench seed004's CA-Assembly
-insertions, each from the agent saved before it), ``joining`` (bench seed002-tactile's joinings).
+insertions, each from the agent saved before it), ``joining`` (bench seed002-tactile's joinings),
+``td3`` (bench seed002's evaluation episodes).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from jigless.runs.artmap_insertion import replay_insertion
 from jigless.runs.campaign import read_trials, write_json
 from jigless.runs.insertion import InsertionTrialConfig, run_insertion_trial
 from jigless.runs.joining import replay_joining
+from jigless.runs.td3_episode import replay_td3_episode
 from jigless.runs.trial import TrialConfig, run_trial
 from jigless.sim.recording import Frame, Recorder, Threshold, Trace
 from jigless.sim.timeline import Segment
@@ -36,6 +38,8 @@ log = logging.getLogger(__name__)
 
 MATCH_TOL_M = 1e-6
 """A replay matches its record when every evaluated error agrees to this [m]."""
+PLACED_M = 0.008
+"""A TD3 episode placed its block when the position error is within this (seed 002's 8 mm) [m]."""
 REPLAYS = "replays.json"
 """A bench run directory's trial configurations, by key."""
 
@@ -72,6 +76,10 @@ def _artmap(run_dir: Path, cfg: dict[str, Any], _record: dict[str, Any], rec: Re
     return replay_insertion(run_dir, cfg, rec)
 
 
+def _td3(_run_dir: Path, cfg: dict[str, Any], record: dict[str, Any], rec: Recorder) -> dict[str, Any]:
+    return replay_td3_episode(cfg, int(record["structure"]), rec)
+
+
 def _joining(_run_dir: Path, cfg: dict[str, Any], record: dict[str, Any], rec: Recorder) -> dict[str, Any]:
     return replay_joining(cfg, int(record["trial"]), rec)
 
@@ -94,6 +102,12 @@ KINDS: dict[str, TrialKind] = {
         lambda r: [1e-3 * r["true_depth_mm"]],
         lambda r: [bool(r["success"]), bool(r["claimed"])],
         lambda r: not r["success"],
+    ),
+    "td3": TrialKind(
+        _td3,
+        lambda r: [r["position_error_m"], r["first_block_displacement_m"], r["cost"]],
+        lambda r: [],
+        lambda r: r["position_error_m"] > PLACED_M,
     ),
     "joining": TrialKind(
         _joining,

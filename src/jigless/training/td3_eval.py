@@ -15,9 +15,8 @@ accuracy figures of the bench.
 from __future__ import annotations
 
 import functools
-import typing
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol, TypeVar
 
 import gymnasium as gym
@@ -26,6 +25,7 @@ from numpy.typing import NDArray
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from jigless.errors import ConfigError
+from jigless.learning.jsonio import dataclass_from_dict
 
 T = TypeVar("T")
 
@@ -143,23 +143,6 @@ BLOCK_PLACE_ID = "jigless/BlockPlace-v0"
 RESIDUAL_ID = "jigless/BlockPlaceResidual-v0"
 """The block placer's two environments: the policy commands the arm (the paper's), or corrects the servo."""
 BLOCK_PLACE_IDS = (BLOCK_PLACE_ID, RESIDUAL_ID)
-
-
-def dataclass_from_dict(cls: type[T], d: Mapping[str, Any]) -> T:
-    """``cls`` (a dataclass) from its ``asdict`` form: nested dataclass fields rebuilt, lists back to tuples;
-    an unknown key is a ConfigError."""
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in fields(cls)}  # type: ignore[arg-type]
-    if set(d) - names:
-        raise ConfigError(f"unknown {cls.__name__} fields {sorted(set(d) - names)}")
-    kw: dict[str, Any] = {}
-    for k, v in d.items():
-        t = hints[k]
-        if isinstance(t, type) and is_dataclass(t) and isinstance(v, Mapping):
-            kw[k] = dataclass_from_dict(t, v)
-        else:
-            kw[k] = tuple(v) if isinstance(v, list) else v
-    return cls(**kw)
 
 
 DEFAULT_SETS = {"n_train": 10_000, "n_test": 1_000, "n_val": 200}
