@@ -112,21 +112,11 @@ def _td3_trials(
     structures: list[Any], seed: int, tol: BlockJoinConfig, tick: Progress
 ) -> list[dict[str, Any]]:
     """The shipped TD3 placer on ``structures`` at their clearance (see the module)."""
-    from dataclasses import replace
-
-    from stable_baselines3 import TD3
-
-    from jigless.bench.seed002 import Seed002Options, _record, policy_path
-    from jigless.envs.block_place import BlockPlaceConfig
-    from jigless.envs.block_residual import BlockPlaceResidualEnv
+    from jigless.bench.seed002 import Seed002Options, policy_path
     from jigless.runs.campaign import trial_seed
-    from jigless.training.td3_eval import dataclass_from_dict
+    from jigless.runs.joining import td3_joiner, td3_row
 
-    path = policy_path(Seed002Options())
-    rec = _record(path)
-    base = dataclass_from_dict(BlockPlaceConfig, rec["config"]["env"].get("config", {}))
-    env = BlockPlaceResidualEnv(structures, replace(base, clearance_m=structures[0].clearance_m))
-    policy = TD3.load(path, device="cpu")
+    env, policy, hz = td3_joiner(structures, policy_path(Seed002Options()))
     rows = []
     for i in range(len(structures)):
         obs, _ = env.reset(seed=trial_seed(seed, i), options={"structure": i})
@@ -138,19 +128,7 @@ def _td3_trials(
             decide.append(time.perf_counter() - t0)
             obs, _r, term, trunc, info = env.step(a)
             done = term or trunc
-        f = info["final"]
-        height, lateral = float(f["height_error_m"]), float(f["lateral_error_m"])
-        joined = tol.joined(height, lateral, f["orientation_error_deg"], f["first_block_displacement_m"])
-        rows.append(
-            {
-                **{k: float(v) for k, v in f.items()},
-                "joined": bool(joined),
-                "jammed": bool(not joined and height > tol.seat_tol_m),
-                "time_s": float(f["steps"]) / base.cell.control_hz,
-                "decision_ms_mean": 1e3 * float(np.mean(decide)),
-                "decision_ms_max": 1e3 * float(np.max(decide)),
-            }
-        )
+        rows.append(td3_row(info["final"], tol, hz, decide))
         tick(f"td3 {i}")
     return rows
 
@@ -188,8 +166,13 @@ def seed002_tactile_bench(o: Seed002TactileOptions, progress: Progress | None = 
             for name in names:
                 if name == "td3":
                     rows = _td3_trials(structures, o.seed, cfg, tick)
+                    from jigless.bench.seed002 import Seed002Options, policy_path
+
+                    placer = policy_path(Seed002Options())
+                    replay = joining_config(name, mdir, n_train, o.trials, o.seed, o.contact_weight, placer)
+                    key = register(o.out, "joining", replay)
                     for i, fin in enumerate(rows):
-                        f.write(json.dumps({"controller": name, "trial": i, **fin}) + "\n")
+                        f.write(json.dumps({"controller": name, "trial": i, "replay": key, **fin}) + "\n")
                 else:
                     rows = []
                     replay = joining_config(name, mdir, n_train, o.trials, o.seed, o.contact_weight)

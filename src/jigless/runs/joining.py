@@ -103,11 +103,53 @@ def join_trial(
     return fin, frames
 
 
-def joining_config(
-    controller: str, model_dir: Path, n_train: int, trials: int, seed: int, contact_weight: float
+def td3_joiner(structures: list[Any], policy: Path) -> tuple[Any, Any, float]:
+    """The shipped TD3 block placer on joining ``structures`` at their clearance, in its own task
+    (``BlockPlaceResidualEnv``): (environment, policy, control rate [Hz])."""
+    from dataclasses import replace
+
+    from stable_baselines3 import TD3
+
+    from jigless.envs.block_place import BlockPlaceConfig
+    from jigless.envs.block_residual import BlockPlaceResidualEnv
+    from jigless.learning.jsonio import dataclass_from_dict, load_json
+
+    rec = load_json(policy.with_suffix(".json"), "a TD3 policy's record")
+    base = dataclass_from_dict(BlockPlaceConfig, rec["config"]["env"].get("config", {}))
+    env = BlockPlaceResidualEnv(structures, replace(base, clearance_m=structures[0].clearance_m))
+    return env, TD3.load(policy, device="cpu"), base.cell.control_hz
+
+
+def td3_row(
+    final: dict[str, Any], tol: BlockJoinConfig, control_hz: float, decide_s: list[float]
 ) -> dict[str, Any]:
-    """What a replay of one of the bench's joinings needs besides the trial number."""
+    """A TD3 episode's record as a joining: its final record judged by the joining tolerances (jammed:
+    resting more than the seating tolerance above its seat), its time and decision times."""
+    height, lateral = float(final["height_error_m"]), float(final["lateral_error_m"])
+    joined = tol.joined(height, lateral, final["orientation_error_deg"], final["first_block_displacement_m"])
     return {
+        **{k: float(v) for k, v in final.items()},
+        "joined": bool(joined),
+        "jammed": bool(not joined and height > tol.seat_tol_m),
+        "time_s": float(final["steps"]) / control_hz,
+        "decision_ms_mean": 1e3 * float(np.mean(decide_s)) if decide_s else 0.0,
+        "decision_ms_max": 1e3 * float(np.max(decide_s)) if decide_s else 0.0,
+    }
+
+
+def joining_config(
+    controller: str,
+    model_dir: Path,
+    n_train: int,
+    trials: int,
+    seed: int,
+    contact_weight: float,
+    policy: Path | None = None,
+) -> dict[str, Any]:
+    """What a replay of one of the bench's joinings needs besides the trial number (``policy``: the TD3
+    placer's file, for its rows)."""
+    return {
+        **({"policy": str(policy.resolve())} if policy is not None else {}),
         "controller": controller,
         "model": str(model_dir.resolve()),
         "n_train": n_train,
@@ -131,17 +173,25 @@ def replay_joining(config: dict[str, Any], trial: int, rec: Recorder) -> dict[st
         name in PLANNERS,
     )
     seed = trial_seed(int(config["seed"]), trial)
-    ctl = joiner(name, js, trial, seed, float(config["contact_weight"]))
-    untouched = untouched_images(js.cfg) if name.endswith("untouched") else None
-    decide = ctl if untouched is None else (lambda obs: ctl({**obs, "tactile": untouched}))
+    env, hz = js.env, js.cfg.cell.control_hz
+    decide: Callable[[Any], Any]
+    if name == "td3":  # the placer in its own task on the same structures (the bench's td3 rows)
+        env, policy, hz = td3_joiner(js.structures, Path(config["policy"]))
+
+        def decide(obs: Any) -> Any:
+            return policy.predict(obs, deterministic=True)[0]
+
+    else:
+        ctl = joiner(name, js, trial, seed, float(config["contact_weight"]))
+        untouched = untouched_images(js.cfg) if name.endswith("untouched") else None
+        decide = ctl if untouched is None else (lambda obs: ctl({**obs, "tactile": untouched}))
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # (as the bench: the planner's decisions are the same on one thread)
     try:
-        ep = film_episode(
-            js.env, decide, seed, trial, rec.sink or (lambda _f: None), js.cfg.cell.control_hz, rec.title
-        )
+        ep = film_episode(env, decide, seed, trial, rec.sink or (lambda _f: None), hz, rec.title)
     finally:
         torch.set_num_threads(threads)
+        env.close()
         js.env.close()
     rec.last_frame, rec.frames = ep.last, ep.frames
-    return ep.final
+    return td3_row(ep.final, js.cfg, hz, []) if name == "td3" else ep.final
