@@ -117,14 +117,14 @@ def test_replay_writes_a_film_that_matches_the_record(failing_run, tmp_path):
     assert frames[0].shape[:2] == (360, 640)
 
 
-def test_a_replay_that_ends_otherwise_than_its_record_says_so(failing_run, tmp_path):
+def test_a_replay_that_ends_otherwise_than_its_record_says_so(insertion_run, tmp_path):
     run = tmp_path / "run"
-    shutil.copytree(failing_run, run)
+    shutil.copytree(insertion_run, run)
     lines = (run / "trials.jsonl").read_text().splitlines()
-    t = json.loads(lines[1])
-    t["steps"][2]["error_xy_m"] += 1e-4
-    (run / "trials.jsonl").write_text("\n".join([lines[0], json.dumps(t)]) + "\n")
-    r = run_cli("replay", run, "--trial", 1, "--out", tmp_path / "x.gif", "--fps", 0.5)
+    t = json.loads(lines[0])
+    t["error_xy_m"] += 1e-4
+    (run / "trials.jsonl").write_text("\n".join([json.dumps(t), *lines[1:]]) + "\n")
+    r = run_cli("replay", run, "--trial", 0, "--out", tmp_path / "x.gif", "--fps", 0.5)
     assert r.returncode == 2 and "differs from the record" in r.stdout
 
 
@@ -145,26 +145,37 @@ def test_replay_of_a_directory_that_is_no_run_is_one_line(tmp_path):
     assert r.returncode == 1 and r.stderr.count("\n") == 1 and "trials.jsonl" in r.stderr
 
 
-def test_a_bench_runs_failed_insertion_is_in_its_gallery_with_replay_and_trace(tmp_path):
+@pytest.fixture(scope="module")
+def insertion_run(tmp_path_factory):
+    """A bench-like run directory of two insertion trials given too little time (they fail)."""
     from jigless.bench.insertion import run_trials
-    from jigless.report.html import write_report
     from jigless.runs.insertion import InsertionTrialConfig
-    from jigless.runs.replay import replay
     from jigless.samples import sample_path
     from jigless.skills.insertion import InsertionParams
 
+    out = tmp_path_factory.mktemp("runs") / "insertion"
+    out.mkdir()
     cfg = InsertionTrialConfig(
         str(sample_path("peghole-c021-sharp")), "jamming", params=InsertionParams(timeout_s=1.5)
     )
     assert InsertionTrialConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
-    res = run_trials(cfg, 2, 7, 1, tmp_path / "trials.jsonl", {"sample": "c021-sharp"})  # too little time
+    res = run_trials(cfg, 2, 7, 1, out / "trials.jsonl", {"sample": "c021-sharp"})  # (a development seed)
     assert not any(r.success for r in res)
-    (tmp_path / "results.md").write_text("## bench insertion\n")
-    r = replay(tmp_path, 0)
+    (out / "results.md").write_text("## bench insertion\n")
+    return out
+
+
+def test_a_bench_runs_failed_insertion_is_in_its_gallery_with_replay_and_trace(insertion_run, tmp_path):
+    from jigless.report.html import write_report
+    from jigless.runs.replay import replay
+
+    run = tmp_path / "run"
+    shutil.copytree(insertion_run, run)
+    r = replay(run, 0)
     assert r.matches and r.kind == "insertion"
     assert {th.name for th in r.thresholds} >= {"contact_force_n", "force_limit_n"}
-    write_report(tmp_path)
-    page = (tmp_path / "report.html").read_text()
+    write_report(run)
+    page = (run / "report.html").read_text()
     assert "Failure gallery (2 failed of 2)" in page
     card = page[page.index("id='failure-0'") :]
     assert "strategy claimed" in card and "href='#replay-0'" in card and "contact wrench" in card
@@ -203,13 +214,10 @@ def test_an_online_learning_agents_insertion_replays_from_the_agent_saved_before
     from jigless.runs.artmap_insertion import artmap_config, insert_once
     from jigless.runs.campaign import append_jsonl
     from jigless.runs.replay import register, replay
-    from jigless.samples import sample_path
-    from jigless.skills.insertion.artmap import ArtmapParams, CAAssembly
-    from jigless.training.artmap_pkb import form_pkb
+    from jigless.skills.insertion.artmap import CAAssembly
+    from jigless.skills.weights import PACKAGE_WEIGHTS
 
-    params = ArtmapParams()
-    pkb = form_pkb(str(sample_path("peg004-circle")), str(sample_path("peg004-square")), params)
-    agent = CAAssembly.from_pkb(pkb, params)
+    agent = CAAssembly.load(PACKAGE_WEIGHTS / "ca_assembly.json")  # the shipped PKB (bench seed004 forms it)
     (tmp_path / "agents").mkdir()
     for n, offset in ((1, (1.2, 0.8)), (2, (2.5, 2.5))):  # the second starts from what the first learned
         snap = agent.save(tmp_path / "agents" / f"chamfered_{n:02d}.json")

@@ -341,7 +341,7 @@ def test_bench_seed002_evaluates_the_shipped_policy_and_the_servo_on_both_sets(t
 
     out = tmp_path / "b"
     try:
-        main(["bench", "seed002", "--episodes", "4", "--seed", "7", "--out", str(out)])
+        main(["bench", "seed002", "--episodes", "4", "--seed", "7", "--out", str(out), "--no-replays"])
     except SystemExit as ex:
         assert ex.code in (0, None)
     summary = json.loads((out / "summary.json").read_text())
@@ -356,4 +356,4 @@ def test_bench_seed002_evaluates_the_shipped_policy_and_the_servo_on_both_sets(t
     for line in (4, 8):  # a held-out episode of the policy, and of the servo alone
         again = replay(out, line)
         assert again.kind == "td3" and again.matches, (again.record, again.result)  # the bench's actions
-    assert "id='replays'" in (out / "report.html").read_text()
+    assert "Failure gallery" in (out / "report.html").read_text()

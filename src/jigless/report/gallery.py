@@ -20,6 +20,8 @@ from jigless.report.page import Page, esc, image_tag, png_of
 from jigless.runs.replay import KINDS, Replay, by_index, config_of, replay
 from jigless.sim.evaluation import BASE_AREA_TOL_M, PLACE_TOL_TILT_DEG, PLACE_TOL_XY_M, PLACE_TOL_Z_M
 
+FILM_FPS = 6.0
+"""A report's films: frames per simulated second (played at twice the simulated speed: 12 fps)."""
 REPLAY_DIR = "replays"
 """Where a report's films go, inside the run directory (``trial-<index>.mp4``)."""
 
@@ -91,7 +93,7 @@ def film(
         rec = records[n]
         key = int(rec["index"]) if unique else n
         video = run_dir / REPLAY_DIR / f"trial-{key}.mp4"
-        r = replay(run_dir, key, video)
+        r = replay(run_dir, key, video, fps=FILM_FPS)
         buf = io.BytesIO()
         if r.final_frame is not None:
             iio.imwrite(buf, r.final_frame, format="png")
