@@ -29,9 +29,9 @@ test: $(STAMP) browser
 ## apt), the test is skipped with a message saying so.
 browser:
 	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && \
-	  { timeout 900 apt-get install -y -q --no-install-recommends chromium >/dev/null 2>&1 || \
-	    { timeout 300 apt-get update -q >/dev/null 2>&1 && \
-	      timeout 900 apt-get install -y -q --no-install-recommends chromium >/dev/null 2>&1; }; }; } || \
+	  { timeout 240 apt-get install -y -q --no-install-recommends chromium >/dev/null 2>&1 || \
+	    { timeout 120 apt-get update -q >/dev/null 2>&1 && \
+	      timeout 240 apt-get install -y -q --no-install-recommends chromium >/dev/null 2>&1; }; }; } || \
 	  echo "note: no Chromium (Debian package chromium): the report's browser test will be skipped"
 
 lint: $(STAMP)
