@@ -88,13 +88,17 @@ def test_the_report_films_a_success_and_every_failure_with_its_card(failing_run)
 
 
 def test_the_report_loads_in_a_headless_browser_and_shows_its_sections(failing_run):
-    from jigless.report.browser import Browser, chromium
+    from jigless.report.browser import Browser, BrowserError, chromium
 
     if chromium() is None:
         pytest.skip(
             "no Chromium on this machine (Debian: apt-get install chromium): the browser test is skipped"
         )
-    with Browser() as b:
+    try:
+        browser = Browser()
+    except (BrowserError, OSError) as e:  # (an install cut short by make test's time limit, say)
+        pytest.skip(f"Chromium is there but does not start ({e}): the browser test is skipped")
+    with browser as b:
         check = b.open(failing_run / "report.html")
     assert check.console == [] and check.failed_loads == []
     f = check.facts
