@@ -8,7 +8,6 @@ pictures where it was filmed.
 
 from __future__ import annotations
 
-import io
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +18,7 @@ from jigless.report.forces import force_figure
 from jigless.report.page import Page, esc, image_tag, png_of
 from jigless.runs.replay import KINDS, Replay, by_index, config_of, replay
 from jigless.sim.evaluation import BASE_AREA_TOL_M, PLACE_TOL_TILT_DEG, PLACE_TOL_XY_M, PLACE_TOL_Z_M
+from jigless.sim.recording import png
 
 FILM_FPS = 6.0
 """A report's films: frames per simulated second (played at twice the simulated speed: 12 fps)."""
@@ -85,8 +85,6 @@ def film(
     run_dir: Path, records: list[dict[str, Any]], lines: list[int], tick: Callable[[str], None] | None = None
 ) -> list[Filmed]:
     """Re-run and film each trial on ``lines`` into ``run_dir/replays/``."""
-    import imageio.v2 as iio
-
     out = []
     unique = by_index(records)
     for n in lines:
@@ -94,15 +92,13 @@ def film(
         key = int(rec["index"]) if unique else n
         video = run_dir / REPLAY_DIR / f"trial-{key}.mp4"
         r = replay(run_dir, key, video, fps=FILM_FPS)
-        buf = io.BytesIO()
-        if r.final_frame is not None:
-            iio.imwrite(buf, r.final_frame, format="png")
+        still = png(r.final_frame) if r.final_frame is not None else b""
         steps = rec.get("steps")
         parts = [s["part"] for s in steps] if isinstance(steps, list) else []
         parts = parts or [str(rec.get("product") or rec.get("controller") or "the insertion")]
         fig = force_figure(r.trace, r.segments, r.thresholds, parts)
         name = f"trial {key}" if unique else f"line {key}"
-        out.append(Filmed(r, video, buf.getvalue(), None if fig is None else png_of(fig), key, name))
+        out.append(Filmed(r, video, still, None if fig is None else png_of(fig), key, name))
         if tick is not None:
             tick(f"trial {key}")
     return out

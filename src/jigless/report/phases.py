@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from jigless.sim.timeline import PHASES
+from jigless.sim.timeline import phase_order, phase_totals
 
 COLOURS = {
     "transfer": "#4477aa",
@@ -28,11 +28,6 @@ MAX_STRIPS = 40
 """The Gantt chart shows at most this many trials (the first ones, in trial order)."""
 
 
-def _order(names: set[str]) -> list[str]:
-    rank = {p: i for i, p in enumerate(PHASES)}
-    return sorted(names, key=lambda n: (rank.get(n, len(rank)), n))
-
-
 def phase_rows(trial: dict[str, Any]) -> list[tuple[int, str, float, float]]:
     """(step index, phase, start [s], end [s]) of a trial record (empty for a record without phases)."""
     return [
@@ -48,12 +43,9 @@ def has_phases(trials: list[dict[str, Any]]) -> bool:
 
 def mean_by_phase(trials: list[dict[str, Any]]) -> dict[str, float]:
     """Mean seconds per trial in each phase (over all the trials given)."""
-    tot: dict[str, float] = {}
-    for t in trials:
-        for _k, p, a, b in phase_rows(t):
-            tot[p] = tot.get(p, 0.0) + (b - a)
+    tot = phase_totals((p, a, b) for t in trials for _k, p, a, b in phase_rows(t))
     n = max(1, len(trials))
-    return {p: tot[p] / n for p in _order(set(tot))}
+    return {p: v / n for p, v in tot.items()}
 
 
 def mean_by_step(trials: list[dict[str, Any]]) -> tuple[list[str], dict[str, dict[str, float]]]:
@@ -101,7 +93,7 @@ def gantt(trials: list[dict[str, Any]], title: str = "Phases of each trial") -> 
     ax.set_xlabel("simulated time [s] (black ticks: a new step begins; red labels: failed trials)")
     ax.set_title(title)
     ax.legend(
-        handles=[Patch(color=COLOURS.get(p, "#000000"), label=p) for p in _order(seen)],
+        handles=[Patch(color=COLOURS.get(p, "#000000"), label=p) for p in phase_order(seen)],
         loc="upper center",
         bbox_to_anchor=(0.5, -0.9 / max(1.0, 0.8 + 0.28 * len(shown))),
         ncol=min(8, max(1, len(seen))),
@@ -116,7 +108,7 @@ def step_bars(trials: list[dict[str, Any]]) -> Any:
     import matplotlib.pyplot as plt
 
     names, means = mean_by_step(trials)
-    phases = _order({p for m in means.values() for p in m})
+    phases = phase_order({p for m in means.values() for p in m})
     fig, ax = plt.subplots(figsize=(8, 3.2))
     left = [0.0] * len(names)
     for p in phases:

@@ -170,9 +170,8 @@ def film_q_policy(run_dir: Path, metrics: dict[str, Any], out: Path) -> tuple[st
     import torch
 
     from jigless.cad import analyze, read_step
-    from jigless.runs.block_episode import png
     from jigless.runs.replay import open_video
-    from jigless.sim.recording import Recorder
+    from jigless.sim.recording import Recorder, png
     from jigless.training.q_train import TEST_STREAM, QTrainRun, env_and_learner, skill_decision
     from jigless.training.td3_eval import dataclass_from_dict
 
@@ -217,8 +216,9 @@ def film_policy(policy: Path, env_info: dict[str, Any], out: Path) -> tuple[str,
     from stable_baselines3 import TD3
 
     from jigless.envs.block_place import BlockPlaceConfig, validation_structures
-    from jigless.runs.block_episode import film_episode, png
+    from jigless.runs.block_episode import film_episode
     from jigless.runs.replay import open_video
+    from jigless.sim.recording import png
     from jigless.training.td3_eval import dataclass_from_dict, make_env
 
     cfg = dataclass_from_dict(BlockPlaceConfig, env_info.get("config", {}))

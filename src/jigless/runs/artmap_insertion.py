@@ -18,7 +18,7 @@ from jigless.envs.insertion import stage_insertion
 from jigless.samples import sample_path
 from jigless.sim.config import stiff_cell
 from jigless.sim.evaluation import step_error
-from jigless.sim.recording import Observer
+from jigless.sim.recording import TrialObserver
 from jigless.sim.staging import clamp_part
 from jigless.skills.grasp_choice import torque_minimising_grasp
 from jigless.skills.insertion import InsertionParams
@@ -38,7 +38,7 @@ def artmap_config(
     return {"product": product, "offset_mm": list(offset_mm), "insertion": insertion, "agent": agent_file}
 
 
-def replay_insertion(run_dir: Path, config: dict[str, Any], observer: Observer) -> dict[str, Any]:
+def replay_insertion(run_dir: Path, config: dict[str, Any], observer: TrialObserver) -> dict[str, Any]:
     """Re-run the insertion ``config`` names (see :func:`artmap_config`) from the saved agent; its row."""
     agent = CAAssembly.load(run_dir / "agents" / str(config["agent"]))
     off = config["offset_mm"]
@@ -53,7 +53,7 @@ def insert_once(
     product: str,
     offset_mm: tuple[float, float],
     insertion: int,
-    observer: Observer | None = None,
+    observer: TrialObserver | None = None,
 ) -> tuple[dict[str, Any], InsertionLog]:
     """One insertion of ``product`` from ``offset_mm`` (peg relative to the hole, [mm]) by ``agent``, learning
     on; returns the row (agent's log and the evaluator's verdict) and the log. An ``observer`` (a replay's

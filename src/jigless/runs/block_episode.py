@@ -80,11 +80,3 @@ def film_episode(
     finally:
         film.close()
     return Episode(final, film.frames + hold, last)
-
-
-def png(frame: Frame) -> bytes:
-    """A frame as PNG bytes."""
-    ok, buf = cv2.imencode(".png", cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
-    if not ok:
-        raise ConfigError("could not encode a frame as PNG")
-    return bytes(buf.tobytes())

@@ -185,9 +185,11 @@ def summary_from_run_dir(run_dir: Path) -> dict[str, Any]:
     return summarize(results, [s.part for s in plan.steps], joints)
 
 
-def read_trials(path: Path) -> list[dict[str, Any]]:
+def read_trials(path: Path, every_line: bool = False) -> list[dict[str, Any]]:
     """The trial records of a ``trials.jsonl``, skipping (with a warning) a line that an interruption cut
-    short; a later record of the same trial index replaces an earlier one."""
+    short; a later record of the same trial index replaces an earlier one — or, with ``every_line`` (a
+    bench's record, whose configurations share indices), every line in order."""
+    lines: list[dict[str, Any]] = []
     by_index: dict[int, dict[str, Any]] = {}
     for n, line in enumerate(path.read_text().splitlines(), 1):
         if not line.strip():
@@ -197,5 +199,8 @@ def read_trials(path: Path) -> list[dict[str, Any]]:
         except json.JSONDecodeError:
             log.warning("%s: line %d is cut short (an interrupted run); skipped", path, n)
             continue
-        by_index[int(rec["index"])] = rec
-    return [by_index[i] for i in sorted(by_index)]
+        if every_line:
+            lines.append(rec)
+        else:
+            by_index[int(rec["index"])] = rec
+    return lines if every_line else [by_index[i] for i in sorted(by_index)]

@@ -20,7 +20,7 @@ from jigless.errors import JiglessError
 from jigless.sim.config import CellConfig, precision_cell
 from jigless.sim.evaluation import place_success, step_error
 from jigless.sim.randomize import draw_insertion_conditions
-from jigless.sim.recording import Observer
+from jigless.sim.recording import TrialObserver
 from jigless.skills.grasp_choice import torque_minimising_grasp
 from jigless.skills.insertion import InsertionParams, run_strategy
 
@@ -97,7 +97,7 @@ class InsertionResult:
 
 
 def run_insertion_trial(
-    config: InsertionTrialConfig, seed: int, index: int = 0, observer: Observer | None = None
+    config: InsertionTrialConfig, seed: int, index: int = 0, observer: TrialObserver | None = None
 ) -> InsertionResult:
     """Run one insertion trial; never raises for a failed insertion (the result says what failed). An
     ``observer`` (a replay's recorder) watches every control step without changing the physics."""

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -33,8 +32,6 @@ from jigless.runs.td3_episode import replay_td3_episode
 from jigless.runs.trial import TrialConfig, run_trial
 from jigless.sim.recording import Frame, Recorder, Threshold, Trace
 from jigless.sim.timeline import Segment
-
-log = logging.getLogger(__name__)
 
 MATCH_TOL_M = 1e-6
 """A replay matches its record when every evaluated error agrees to this [m]."""
@@ -147,16 +144,8 @@ def trial_records(run_dir: Path) -> list[dict[str, Any]]:
     f = run_dir / "trials.jsonl"
     if not f.exists():
         raise ConfigError(f"{run_dir}: not a run directory with trials (no trials.jsonl)")
-    if (run_dir / "config.json").exists() and not (run_dir / REPLAYS).exists():
-        return read_trials(f)
-    out = []
-    for n, line in enumerate(f.read_text().splitlines(), 1):
-        if line.strip():
-            try:
-                out.append(json.loads(line))
-            except json.JSONDecodeError:
-                log.warning("%s: line %d is cut short (an interrupted run); skipped", f, n)
-    return out
+    assemble_run = (run_dir / "config.json").exists() and not (run_dir / REPLAYS).exists()
+    return read_trials(f, every_line=not assemble_run)
 
 
 def by_index(records: list[dict[str, Any]]) -> bool:

@@ -22,7 +22,6 @@ from jigless.runs.campaign import trial_seed
 if TYPE_CHECKING:
     from jigless.sim.recording import Recorder
 
-RESIDUAL_ID = "jigless/BlockPlaceResidual-v0"
 SETS = ("test", "held_out", "servo_held_out")
 """The bench's episode sets (the servo's is the held-out set without the policy)."""
 
@@ -59,7 +58,7 @@ def replay_td3_episode(config: dict[str, Any], structure: int, rec: Recorder) ->
 
     import jigless.envs  # noqa: F401  (registers the jigless/... ids)
     from jigless.envs.block_place import BlockPlaceConfig
-    from jigless.envs.block_residual import ZeroResidual
+    from jigless.envs.block_residual import BlockPlaceResidualEnv, ZeroResidual
     from jigless.learning.jsonio import dataclass_from_dict
 
     policy = Path(config["policy"])
@@ -68,7 +67,12 @@ def replay_td3_episode(config: dict[str, Any], structure: int, rec: Recorder) ->
     name, n = str(config["set"]), int(config["n_envs"])
     structures = episode_structures(env_info, name, int(config["episodes"]), int(config["seed"]))
     servo = name.startswith("servo")
-    env = gym.make(RESIDUAL_ID if servo else str(env_info["id"]), structures=structures, config=cfg)
+    # the servo alone is the residual environment with a zero correction (the bench's servo rows)
+    env = (
+        BlockPlaceResidualEnv(structures, cfg)
+        if servo
+        else gym.make(str(env_info["id"]), structures=structures, config=cfg)
+    )
     model: Any = ZeroResidual() if servo else TD3.load(policy, device="cpu")
 
     def act(obs: Any) -> Any:

@@ -20,7 +20,7 @@ from jigless.sim.cell import Cell
 from jigless.sim.config import CellConfig
 from jigless.sim.evaluation import assembled, grasp_success, place_success, seat_xy, step_error
 from jigless.sim.randomize import displace_part, draw_displacement, jitter_feeders
-from jigless.sim.recording import Observer
+from jigless.sim.recording import TrialObserver
 from jigless.sim.timeline import Segment
 from jigless.sim.world import build_world
 from jigless.skills.knowledge import Memory, knowledge_for
@@ -126,7 +126,7 @@ def load(product_path: str) -> tuple[Product, AssemblyPlan]:
 
 
 def run_trial(
-    config: TrialConfig, seed: int, index: int = 0, observer: Observer | None = None
+    config: TrialConfig, seed: int, index: int = 0, observer: TrialObserver | None = None
 ) -> TrialResult:
     """Run one assembly trial; never raises for a failed assembly (the result says what failed).
 

@@ -41,9 +41,6 @@ class TrialObserver(Protocol):
     def annotate(self, name: str, value: float, time_s: float, phase: str) -> None: ...
 
 
-Observer = TrialObserver
-
-
 @dataclass(frozen=True)
 class Threshold:
     """A threshold a skill acted on: ``name`` (unit in the name) = ``value`` from ``time_s`` [s], in a
@@ -223,6 +220,14 @@ class SceneFilm:
 
     def close(self) -> None:
         self._r.close()
+
+
+def png(frame: Frame) -> bytes:
+    """A frame as PNG bytes."""
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise RuntimeError("OpenCV could not encode a frame as PNG")
+    return bytes(buf.tobytes())
 
 
 def put_inset(img: Frame, inset: Frame, label: str) -> None:

@@ -15,7 +15,7 @@ one is attached; with none attached the cell's loops pay one ``is None`` test pe
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Concatenate, ParamSpec, Protocol, TypeVar
@@ -133,10 +133,15 @@ def timed(default: str) -> Callable[[Callable[Concatenate[Any, P], R]], Callable
     return deco
 
 
-def phase_totals(segments: list[tuple[str, float, float]]) -> dict[str, float]:
+def phase_order(names: Iterable[str]) -> list[str]:
+    """``names`` in :data:`PHASES` order (others last, alphabetically)."""
+    rank = {p: i for i, p in enumerate(PHASES)}
+    return sorted(set(names), key=lambda n: (rank.get(n, len(rank)), n))
+
+
+def phase_totals(segments: Iterable[tuple[str, float, float]]) -> dict[str, float]:
     """Seconds per phase of ``(phase, start, end)`` rows, in :data:`PHASES` order (others last)."""
     out: dict[str, float] = {}
     for name, t0, t1 in segments:
         out[name] = out.get(name, 0.0) + (t1 - t0)
-    order = {p: i for i, p in enumerate(PHASES)}
-    return dict(sorted(out.items(), key=lambda kv: (order.get(kv[0], len(order)), kv[0])))
+    return {p: out[p] for p in phase_order(out)}
