@@ -4,6 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 export MUJOCO_GL ?= egl
+TEST_WORKERS ?= 2
 
 .PHONY: demo test browser lint type format check clean
 
@@ -17,12 +18,13 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(VENV)/bin/jigless assemble --trials 20 --seed 0 --workers 2 --out runs/demo
 
-## Set up, lint, type-check and run the whole test suite (pytest exits 5, a failure, when it collects no test).
+## Set up, lint, type-check and run the whole test suite on TEST_WORKERS processes (pytest-xdist; pytest exits
+## 5, a failure, when it collects no test).
 test: $(STAMP) browser
 	$(VENV)/bin/ruff check src tests
 	$(VENV)/bin/lint-imports
 	$(VENV)/bin/mypy
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS)
 
 ## Lint: ruff, the formatting, and the one-way import layers (import-linter's contract in pyproject.toml).
 ## Debian's Chromium for the report's headless-browser test; where it cannot be installed (no root, no

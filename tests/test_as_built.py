@@ -67,6 +67,7 @@ def test_the_robot_as_built_reaches_its_reported_target_and_misses_the_true_one(
     world = build_world(product, plan, cfg)
     cell = Cell(world, cfg)
     assert cell.move_to(TARGET).reached
+    cell.settle()  # the time-optimal profile leaves the fine settle to what needs it
     assert np.linalg.norm(cell.tool_pose().p - TARGET.p) < 1e-4
     q = world.data.qpos[world.arm_qadr].copy()
     mujoco.mj_kinematics(world.model, world.data)  # the truth at the present encoder angles

@@ -95,7 +95,7 @@ def test_jam_detection_fires_on_a_simulated_jam_and_not_on_free_motion(c021):
     # bring the bottom centre over the hole (the tilt swings it sideways by g·sin α)
     tp = cell.tool_pose()
     shift = tp.rotation @ np.array([0.0, -g * math.sin(tilt), 0.0])
-    cell.move_linear(Pose.from_arrays(tp.p + shift, tp.q))
+    cell.move_linear(Pose.from_arrays(tp.p + shift, tp.q), 0.1)
     cell.zero_wrench()
     free: list[np.ndarray] = []
     tp = cell.tool_pose()

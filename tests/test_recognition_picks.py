@@ -57,5 +57,6 @@ def test_the_grasp_goes_where_the_recognition_says(monkeypatch):
     (t,) = recognition_picks(1, DEV_SEED, shapes=["circle"])["trials"]
     assert t["lifted"] and not t["success"], t
     assert t["position_error_mm"] == pytest.approx(3.0, abs=0.2)
-    assert abs(t["offset_along_mm"]) == pytest.approx(3.0, abs=0.3), t
+    # (the peg also creeps along the pads while carried: 0.30 mm measured under the time-optimal profile)
+    assert abs(t["offset_along_mm"]) == pytest.approx(3.0, abs=0.5), t
     assert t["reason"].startswith("off-centre in the jaws by"), t

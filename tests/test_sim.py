@@ -52,6 +52,7 @@ def test_ik_and_control_reach_random_poses(plastic, robot):
         target = Pose.from_arrays(p, tool_down(yaw))
         res = cell.move_to(target)
         assert res.reached
+        cell.settle()  # the time-optimal profile leaves the fine settle to what needs it
         got = cell.tool_pose()
         assert np.linalg.norm(got.p - target.p) < 1e-3
         assert math.degrees(quat_angle(got.q, target.q)) < 0.5

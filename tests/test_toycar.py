@@ -181,6 +181,7 @@ class _Pick:
         self.wheel = product.part("wheel")
         tcp_z = gripper_model("pgc-140-50").pad_half[2] + TIP_CLEARANCE_M
         assert self.cell.move_to(Pose.from_arrays((*PICK_XY, tcp_z), tool_down(0.0))).reached
+        self.cell.settle()  # the tests read the tool frame at once
         assert self.cell.gripper_width() == pytest.approx(0.050, abs=1e-5)  # open: 50 mm between the pads
 
     def _tool(self):

@@ -14,6 +14,7 @@ from jigless.errors import UnknownNameError
 BENCHES: dict[str, str] = {
     "bridge-fuzz": "jigless.bench.bridge_fuzz",
     "bridge-load": "jigless.bench.bridge_load",
+    "cycle-time": "jigless.bench.cycle_time",
     "figure8": "jigless.bench.figure8",
     "fuzz-step": "jigless.bench.fuzz_step",
     "insertion": "jigless.bench.insertion",

@@ -30,6 +30,7 @@ HELD_OUT: dict[str, int] = {
     "figure8": 1019,
     "seed002-tactile": 1020,
     "scaling": 1021,
+    "cycle-time": 1022,
 }
 """Each bench's default seed: held out, and different per bench. (1006 was looked at: CA-Recognition's
 development measured 300 views on it and fixed a shadow bug it showed, so ``seed004`` reports on 1007. 1008

@@ -70,7 +70,7 @@ def sim_speed(product_path: str, repeats: int = 5, cfg: CellConfig | None = None
             imp.compute()
             mujoco.mj_step(m, d, sub)
 
-    tc, tr = timed(lambda: cell._run(traj)), timed(raw)  # the Cell's control loop, as moves use it
+    tc, tr = timed(lambda: cell._servo.play(traj)), timed(raw)  # the Cell's control loop, as moves use it
     imp = cell._imp
     imp.set_target(a)
     imp.engage()

@@ -19,14 +19,16 @@ from numpy.typing import NDArray
 from jigless.errors import ConfigError, IKError, SimulationError
 from jigless.planning.ik import ArmIK
 from jigless.planning.motion import CollisionChecker, transfer_path
-from jigless.planning.trajectory import QUINTIC_PEAK, quintic, through
+from jigless.planning.trajectory import QUINTIC_PEAK, ramped_path, through
 from jigless.pose import Pose, quat_slerp
 from jigless.sim.config import CellConfig
 from jigless.sim.contacts import Bit
 from jigless.sim.controllers import Admittance, CartesianImpedance, ControllerKinematics, JointMode
-from jigless.sim.ft import Payload, calibrated_ft
+from jigless.sim.ft import Payload, calibrated_ft, steady_wrench
 from jigless.sim.gripper import TCP_OFFSET_M
 from jigless.sim.grippers import gripper_model
+from jigless.sim.jaws import JawServo
+from jigless.sim.joint_servo import GRIP_TOL_RAD, JointServo, PayloadCarrier
 from jigless.sim.robots import ROBOTS
 from jigless.sim.sensors import DepthImage, Wrench
 from jigless.sim.timeline import Observer, Timeline, timed
@@ -35,17 +37,12 @@ from jigless.sim.wrist_depth import WristDepth
 
 log = logging.getLogger(__name__)
 
-SETTLE_TOL_RAD = 5e-5
-"""A move has settled when every joint is within this of its goal [rad] ..."""
-SETTLE_MAX_S = 0.6
-"""... or after this long [s]."""
 LINEAR_STEP_M = 0.005
 """Cartesian moves are IK-solved every this many metres."""
+STALL_M = 5e-5
+"""A push has stalled when the TCP moves less than this over its ``stall_s`` [m]."""
 GRIP_SETTLE_S = 0.15
 """Time the jaws hold after their command has arrived [s]."""
-JAW_STALL_M = 2e-4
-"""The jaws have stalled on a part when their command leads them by this much [m]: a squeeze of
-``FINGER_KP`` × this (10 N); moving freely, or pushing a part across the table, they lag by microns."""
 
 
 @dataclass(frozen=True)
@@ -59,6 +56,8 @@ class MotionResult:
     aborted: bool = False
     stopped: bool = False
     """A guard ended the move (its condition was met)."""
+    stalled: bool = False
+    """The push stalled short of the goal (``stall_s``): it ended before its timeout."""
 
 
 Guard = Callable[[NDArray[np.float64], NDArray[np.float64]], bool]
@@ -93,8 +92,6 @@ class Cell:
         self.control_dt = c.timestep_s * c.control_substeps
         self._robot = ROBOTS[cfg.robot]
         model = gripper_model(cfg.gripper.kind)
-        self._jaw_speed = model.jaw_speed_mps
-        self._stops_on_object = model.stops_on_object
         n = self._robot.dof
         a0 = int(world.arm_act[0])
         self._act = slice(a0, a0 + n)
@@ -124,12 +121,34 @@ class Cell:
         self._q_low = self._m.jnt_range[jnt, 0].copy()
         self._q_high = self._m.jnt_range[jnt, 1].copy()
         self._ft = calibrated_ft(self._m, self._d, world.ft_site, world.tcp_site)
-        self._jac_p = np.zeros((3, self._m.nv))
-        self._zero_q = np.zeros(n)
         self._depth = WristDepth(self._m, self._d, world.cam_id, cfg.camera)
         self.timeline = Timeline()
-        self.observer: Observer | None = None
+        self._servo = JointServo(
+            self._m,
+            self._d,
+            self._act,
+            self._q,
+            self._dof,
+            self._joint_mode.kp,
+            self._joint_mode.kd,
+            self._robot.limits,
+            c,
+            PayloadCarrier(self._m, self._d, self._ft, world.ft_site, world.tcp_site, self._dof),
+        )
+        self._servo.watched = self
+        self._jaw_servo = JawServo(self._m, self._d, world, model, self.control_dt, self._sub)
+        self._jaw_servo.watched = self
+        self._observer: Observer | None = None
+
+    @property
+    def observer(self) -> Observer | None:
         """A recorder watching every control step (a replay's); None: nothing watches."""
+        return self._observer
+
+    @observer.setter
+    def observer(self, obs: Observer | None) -> None:
+        self._observer = obs
+        self._servo.observer = self._jaw_servo.observer = obs
 
     @contextmanager
     def phase(self, name: str) -> Iterator[None]:
@@ -175,9 +194,15 @@ class Cell:
     def _sensor_rot(self) -> NDArray[np.float64]:
         return self._d.site_xmat[self._w.ft_site].reshape(3, 3)
 
+    @timed("wait")
     def zero_wrench(self) -> None:
-        """Tare the F/T sensor: the contact wrench reads zero now (do it with nothing touching the tool)."""
-        self._ft.tare(self._raw_wrench(), self._sensor_rot())
+        """Tare the F/T sensor: the contact wrench reads zero now (do it with nothing touching the tool).
+        Under the time-optimal profile the arm settles first and the tare is the steady reading's mean."""
+        self._servo.hold()
+        raw = self._raw_wrench()
+        if self._servo.time_optimal:
+            raw = steady_wrench(self._raw_wrench, self._servo.step, self.control_dt)
+        self._ft.tare(raw, self._sensor_rot())
 
     def set_payload(
         self, mass_kg: float, com_in_tool_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -197,10 +222,12 @@ class Cell:
             raise ConfigError(f"unknown wrench frame {frame!r}; valid: sensor, tool")
         return Wrench((float(w[0]), float(w[1]), float(w[2])), (float(w[3]), float(w[4]), float(w[5])))
 
+    @timed("look")
     def capture_depth(self) -> DepthImage:
         """The wrist camera's depth image (``sim/wrist_depth.py``: rendered, or ray-cast without OpenGL). Its
         pose is the camera's as the robot knows it: for a robot with mastering offsets, its nominal
         kinematics' (the picture itself is taken from where the camera physically is)."""
+        self._servo.still()
         mujoco.mj_forward(self._m, self._d)
         d, cid = self._d, self._w.cam_id
         pose = Pose.from_arrays(d.cam_xpos[cid], _mat2quat(d.cam_xmat[cid]))
@@ -223,44 +250,20 @@ class Cell:
         if bad:
             raise SimulationError(f"MuJoCo warning(s) {bad} at t={self.time:.3f} s")
 
-    def _payload_offset(self) -> NDArray[np.float64]:
-        """Joint-command offset [rad] that makes the position servos carry the declared payload's weight
-        (τ = Jᵀ·m·g at its centre of mass, divided by the servo gains), so a held part does not sag."""
-        pl = self._ft.payload
-        if pl.mass == 0.0:
-            return self._zero_q
-        m, d = self._m, self._d
-        rot = self._sensor_rot()
-        point = d.site_xpos[self._w.ft_site] + rot @ np.asarray(pl.com)
-        mujoco.mj_jac(m, d, self._jac_p, None, point, int(m.site_bodyid[self._w.tcp_site]))
-        tau = -self._jac_p[:, self._dof].T @ (pl.mass * self._ft.gravity)
-        return np.asarray(tau / self._joint_mode.kp)
-
-    def _run(self, traj: NDArray[np.float64]) -> None:
-        m, d, act, sub = self._m, self._d, self._act, self._sub
-        off = self._payload_offset()
-        for k, row in enumerate(traj):
-            if k % 10 == 0 and off is not self._zero_q:
-                off = self._payload_offset()
-            d.ctrl[act] = row + off
-            mujoco.mj_step(m, d, sub)
-            if self.observer is not None:
-                self.observer.on_step(self)
-
-    def _settle(self, goal: NDArray[np.float64]) -> bool:
-        m, d, sub = self._m, self._d, self._sub
-        d.ctrl[self._act] = goal + self._payload_offset()
-        t_end = d.time + SETTLE_MAX_S
-        while d.time < t_end:
-            if np.max(np.abs(d.qpos[self._q] - goal)) < SETTLE_TOL_RAD:
-                return True
-            mujoco.mj_step(m, d, sub)
-            if self.observer is not None:
-                self.observer.on_step(self)
-        return bool(np.max(np.abs(d.qpos[self._q] - goal)) < SETTLE_TOL_RAD)
+    @timed("wait")
+    def settle(self) -> None:
+        """Wait until the arm has settled on its last move's goal to 5e-5 rad (as contact does by itself)."""
+        self._servo.hold()
 
     def ik(self, pose: Pose, seed: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         return self._ik.solve(pose, self._d.qpos[self._q] if seed is None else seed)
+
+    def _play_path(self, traj: NDArray[np.float64]) -> None:
+        """Play a sampled joint path (its speeds and accelerations the time-optimal feedforward)."""
+        if not self._servo.time_optimal:
+            return self._servo.play(traj)
+        vel = np.gradient(traj, self.control_dt, axis=0)
+        self._servo.play(traj, vel, np.gradient(vel, self.control_dt, axis=0))
 
     @timed("transfer")
     def move_to(self, pose: Pose, speed: float | None = None) -> MotionResult:
@@ -271,36 +274,39 @@ class Cell:
             IKError: ``pose`` is unreachable from the current posture and from the home posture.
         """
         t0 = self.time
-        q0 = self._d.qpos[self._q].copy()
+        q0 = self._servo.start()
         try:
             q1 = self.ik(pose, q0)
         except IKError:
-            # a far target from a stretched posture can stall the solve on a joint limit; the home
-            # posture's branch reaches the whole work area (seen: over the farthest feeder slot after a
-            # place at a displaced base)
+            # a far target from a stretched posture can stall the solve on a joint limit; the home posture's
+            # branch reaches the whole work area (seen: the farthest feeder slot after a displaced place)
             q1 = self.ik(pose, np.asarray(self._robot.home_q, dtype=float))
         self._plans += 1
         seed = self._planner_seed + self._plans
         way = transfer_path(self._checker, q0, q1, self._q_low, self._q_high, seed)
-        vmax = speed or self.cfg.control.max_joint_speed
         self._joint_mode.engage()
+        servo = self._servo
         if len(way) == 2:
-            self._run(quintic(q0, q1, vmax, self.control_dt))
-        else:
+            ok = servo.move(q0, q1, speed)
+        else:  # RRTConnect's path: linear segments blended at their ends, at the slowest joint's speed
+            slowest = float(np.min(servo.limits.velocity))
+            vmax = speed or (slowest if servo.time_optimal else self.cfg.control.max_joint_speed)
             seg = np.max(np.abs(np.diff(way, axis=0)), axis=1) * QUINTIC_PEAK / vmax
-            self._run(through(way, np.maximum(seg, 0.02), self.control_dt))
-        ok = self._settle(q1)
+            self._play_path(through(way, np.maximum(seg, 0.02), self.control_dt))
+            ok = servo.arrive(q1)
         self._check()
         return MotionResult(ok, self.time - t0)
 
     @timed("approach")
-    def move_linear(self, pose: Pose, speed_mps: float = 0.1) -> MotionResult:
-        """Straight-line TCP move to ``pose`` at ``speed_mps`` [m/s], orientation interpolated."""
+    def move_linear(self, pose: Pose, speed_mps: float | None = None) -> MotionResult:
+        """Straight-line TCP move to ``pose`` at the mean speed ``speed_mps`` [m/s] (None: the cell's free
+        space speed, ``ControlConfig.free_speed_mps``), orientation interpolated."""
         t0 = self.time
-        start = self.tool_pose()
+        speed_mps = speed_mps or self.cfg.control.free_speed_mps
+        q = self._servo.start()
+        start = self.tool_pose() if self._servo.pending is None else self._ik.fk(q)
         dist = float(np.linalg.norm(pose.p - start.p))
         n = max(1, math.ceil(dist / LINEAR_STEP_M))
-        q = self._d.qpos[self._q].copy()
         wps = [q]
         for k in range(1, n + 1):
             s = k / n
@@ -311,8 +317,8 @@ class Cell:
         way = np.array(wps)
         durations = np.full(n, max(dist / speed_mps, 0.05) / n)
         self._joint_mode.engage()
-        self._run(through(way, durations, self.control_dt))
-        ok = self._settle(way[-1])
+        self._play_path(through(way, durations, self.control_dt))
+        ok = self._servo.arrive(way[-1])
         self._check()
         return MotionResult(ok, self.time - t0)
 
@@ -330,6 +336,7 @@ class Cell:
         guard: Guard | None = None,
         trace: list[NDArray[np.float64]] | None = None,
         path: NDArray[np.float64] | None = None,
+        stall_s: float | None = None,
     ) -> MotionResult:
         """Move the TCP towards ``pose`` under Cartesian impedance, pushing with ``force`` [N] (world frame)
         on top; stops when within ``stop_tol_m`` [m] of the goal or after ``timeout_s`` [s].
@@ -341,12 +348,15 @@ class Cell:
         ends the move when it returns True (a guarded move: "descend until N_Z > F_Z"). With ``trace``, one
         row (time [s], TCP x, y, z [m], tool-frame wrench) is appended per control step. The TCP pose here
         (stop tolerance, guard, trace, impedance error) is the robot's own: the nominal kinematics of the
-        encoder angles, as :meth:`tool_pose`. With ``path``
-        (k×3 TCP positions [m], world), the reference runs through those points at ``speed_mps`` and ends
-        at their last one (``pose`` then gives the orientation only); ``stiffness`` may give one
-        translational stiffness per world axis [N/m].
+        encoder angles, as :meth:`tool_pose`. With ``path`` (k×3 TCP positions [m], world), the reference runs
+        through those points at ``speed_mps`` and ends at their last one (``pose`` gives the orientation);
+        ``stiffness`` may give one translational stiffness per world axis [N/m]. With ``stall_s`` [s] the move
+        is a push (time-optimal profile, no ``path``): it has reached its goal once the TCP is within
+        ``stop_tol_m`` of the goal's depth along the push or beyond, and ends ``stall_s`` later, or once its
+        reference has arrived and the TCP has moved less than :data:`STALL_M` over ``stall_s``.
         """
         t0 = self.time
+        self._servo.hold()
         start = self.tool_pose()
         imp = self._imp
         k = stiffness or self.cfg.control.cart_stiffness
@@ -354,17 +364,9 @@ class Cell:
         imp.engage()
         way = np.vstack([start.p, pose.p if path is None else np.asarray(path, dtype=float)])
         goal = way[-1]
-        seg = np.linalg.norm(np.diff(way, axis=0), axis=1)
-        arc = np.concatenate([[0.0], np.cumsum(seg)])
-        dist = float(arc[-1])
-        n_ramp = max(1, math.ceil(max(dist / speed_mps, 0.05) / self.control_dt))
-        n_total = n_ramp + math.ceil(timeout_s / self.control_dt)
         # the whole reference, precomputed: the loop below only copies rows (no allocation per step)
-        s = np.minimum(1.0, np.arange(1, n_total + 1) / n_ramp)
-        if dist > 0:
-            targets = np.stack([np.interp(s * dist, arc, way[:, k]) for k in range(3)], axis=1)
-        else:
-            targets = np.repeat(goal[None, :], n_total, axis=0)
+        targets, s, n_ramp = ramped_path(way, speed_mps, timeout_s, self.control_dt)
+        n_total = len(targets)
         pushes = np.array(force)[None, :] * np.minimum(1.0, 2.0 * s)[:, None]
         # the controller carries the declared payload's weight (as a robot controller with its payload set
         # does), so the push is what the contact feels
@@ -384,6 +386,14 @@ class Cell:
         max_f2 = 0.0
         if admittance is not None:
             admittance.reset()
+        pushing = stall_s is not None and self._servo.time_optimal and path is None
+        window = max(1, math.ceil((stall_s or 0.0) / self.control_dt)) if pushing else 0
+        axis = goal - start.p
+        length = float(np.linalg.norm(axis))
+        axis = axis / length if pushing and length > stop_tol_m else None
+        depth = float(goal @ axis) - stop_tol_m if axis is not None else math.inf
+        anchor = np.empty(3)
+        stalled, held = False, 0
         for i in range(n_total):
             imp.target_p[:] = targets[i]
             if sense:
@@ -409,52 +419,43 @@ class Cell:
                 self.observer.on_step(self)
             if nominal:
                 kin.update()
+            if axis is not None and (reached or float(tcp @ axis) > depth):
+                reached, held = True, held + 1
+                if held > window:  # held at depth for stall_s: a snap has snapped
+                    break
+                continue
             if i >= n_ramp:
                 np.subtract(tcp, goal, out=err)
                 if float(err @ err) < tol2:
                     reached = True
                     break
+                if window and (i - n_ramp) % window == 0:
+                    if i > n_ramp and float(np.linalg.norm(tcp - anchor)) < STALL_M:
+                        stalled = True
+                        break
+                    anchor[:] = tcp
         # hand back to joint control where the arm now is
+        self._servo.release_reference()
         q = d.qpos[self._q].copy()
         self._joint_mode.engage()
-        d.ctrl[self._act] = q + self._payload_offset()
+        d.ctrl[self._act] = q + self._servo.payload_offset()
         self._check()
-        return MotionResult(reached, self.time - t0, math.sqrt(max_f2), aborted, stopped)
-
-    def _ramp(self, start: float, target: float, speed: float, stop_on_stall: bool = False) -> float:
-        """Move the jaw command from ``start`` to ``target`` (finger travel [m]) at ``speed`` [m/s]; with
-        ``stop_on_stall``, jump to ``target`` as soon as the jaws stall on a part (the command leads them by
-        :data:`JAW_STALL_M`: the squeeze has begun, and the jump raises it to the grip force at once).
-        Returns the last command."""
-        d, a, sub = self._d, self._w.grip_act, self._sub
-        n = max(1, math.ceil(abs(target - start) / (speed * self.control_dt)))
-        jaw = int(self._w.finger_qadr[0])
-        for k in range(1, n + 1):
-            cmd = start + (target - start) * k / n
-            d.ctrl[a] = cmd
-            mujoco.mj_step(self._m, d, sub)
-            if self.observer is not None:
-                self.observer.on_step(self)
-            if stop_on_stall and cmd - float(d.qpos[jaw]) > JAW_STALL_M:
-                d.ctrl[a] = target
-                return target
-        return target
+        return MotionResult(reached, self.time - t0, math.sqrt(max_f2), aborted, stopped, stalled)
 
     def _jaws(self, target: float, approach: float | None = None) -> MotionResult:
         """Drive the jaw command to ``target`` (finger travel [m]), then hold: at full speed to ``approach``
         (travel [m]) if given, then at the configured speed (opening: at full speed)."""
         t0 = self.time
-        g = self.cfg.gripper
-        start = float(self._d.qpos[self._w.finger_qadr[0]])
-        closing = target > start
-        if closing and self._stops_on_object:
-            # a command already ahead of the jaws (a grasp staged by ``hold_in_gripper``) is kept
-            start = max(start, float(self._d.ctrl[self._w.grip_act[0]]))
-        if approach is not None and start < approach < target:
-            start = self._ramp(start, approach, self._jaw_speed)
-        speed = g.jaw_speed_mps if closing else self._jaw_speed
-        self._ramp(start, target, speed, stop_on_stall=closing and self._stops_on_object)
-        self.wait(GRIP_SETTLE_S)
+        closing = self._jaw_servo.closing(target)
+        if closing:
+            self._servo.hold(GRIP_TOL_RAD)
+        elif self._ft.payload.mass > 0.0:  # a part is let go where it is; empty jaws open while settling
+            self._servo.hold()
+        self._jaw_servo.drive(target, approach, self.cfg.gripper.jaw_speed_mps)
+        if closing or not self._servo.time_optimal:
+            self.wait(GRIP_SETTLE_S)
+        else:  # opened: the next move needs the pads clear of the part, not the jaws at rest
+            self._jaw_servo.arrive(target, GRIP_SETTLE_S)
         return MotionResult(True, self.time - t0)
 
     @timed("grasp")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 from jigless.errors import ConfigError
@@ -95,6 +95,10 @@ class CameraConfig:
     standoff_m: float = 0.16
 
 
+MOTIONS = ("time_optimal", "quintic")
+"""The Cell's motion profiles (``ControlConfig.motion``)."""
+
+
 @dataclass(frozen=True)
 class ControlConfig:
     """Physics and control rates, and controller gains (the joint PD gains are the robot's:
@@ -105,7 +109,15 @@ class ControlConfig:
         control_substeps: physics steps per control step [-].
         cart_stiffness: Cartesian impedance, translational [N/m] and rotational [N·m/rad].
         cart_damping_ratio: damping ratio of the Cartesian impedance [-].
-        max_joint_speed: joint speed limit for planned trajectories [rad/s].
+        motion: the motion profile (``jigless.sim.joint_servo``): ``"time_optimal"`` (jerk-limited moves
+            within the robot's joint limits, settled only where the next primitive needs it) or
+            ``"quintic"`` (quintic blends at ``max_joint_speed``, every move settled; what configurations
+            written before this field ran with).
+        speed_fraction: the time-optimal profile's share of the robot's joint speed limits (acceleration
+            × its square, jerk × its cube) [-].
+        max_joint_speed: the quintic profile's peak joint speed [rad/s].
+        free_speed_mps: the mean TCP speed of straight moves in free space (a lift off a part, a carry up),
+            where the skill gives none [m/s].
         impratio: MuJoCo's friction-to-normal impedance ratio [-]: with elliptic cones, how little a held
             part creeps in the grasp under a sustained load (friction in MuJoCo is soft: at 10 a 0.5 N·m
             torque about the jaws' axis turns a gripped peg ≈ 0.9°/s, at 100 ≈ 0.15°/s).
@@ -119,7 +131,10 @@ class ControlConfig:
     control_substeps: int = 5
     cart_stiffness: tuple[float, float] = (1500.0, 60.0)
     cart_damping_ratio: float = 1.0
+    motion: str = "time_optimal"
+    speed_fraction: float = 1.0
     max_joint_speed: float = 1.2
+    free_speed_mps: float = 0.5
     impratio: float = 10.0
     noslip_iterations: int = 0
 
@@ -160,6 +175,12 @@ class CellConfig:
             raise ConfigError(f"displacement_m must lie in [0, 0.15] m, got {r.displacement_m}")
         if self.control.timestep_s <= 0 or self.control.control_substeps < 1:
             raise ConfigError("timestep_s must be > 0 and control_substeps >= 1")
+        if self.control.motion not in MOTIONS:
+            raise ConfigError(f"unknown motion profile {self.control.motion!r}; valid: {', '.join(MOTIONS)}")
+        if not 0.0 < self.control.free_speed_mps <= 1.0:
+            raise ConfigError(f"free_speed_mps must lie in (0, 1] m/s, got {self.control.free_speed_mps}")
+        if not 0.0 < self.control.speed_fraction <= 1.0:
+            raise ConfigError(f"speed_fraction must lie in (0, 1], got {self.control.speed_fraction}")
         robot(self.robot)  # an unknown name is an UnknownNameError listing the known robots
         check_mastering_offsets(self.robot, self.mastering_offsets_rad)
 
@@ -182,12 +203,24 @@ class CellConfig:
 
 def _control_from_dict(d: dict[str, Any], arm: RobotModel) -> ControlConfig:
     """A ControlConfig from its dict. A configuration written before the joint gains moved to the robot
-    model carries ``joint_kp``/``joint_kd``: accepted when they are the robot's own gains."""
+    model carries ``joint_kp``/``joint_kd``: accepted when they are the robot's own gains; one written
+    before the motion profiles ran with the quintic one."""
     kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+    if "motion" not in kw:
+        kw.update(asdict(profile_control("quintic", ControlConfig(**kw))))
     for key, own in (("joint_kp", arm.kp), ("joint_kd", arm.kd)):
         if key in kw and tuple(float(g) for g in kw.pop(key)) != own:
             raise ConfigError(f"{key} differs from the {arm.name}'s gains {own}: gains are the robot model's")
     return ControlConfig(**kw)
+
+
+def profile_control(motion: str, base: ControlConfig | None = None) -> ControlConfig:
+    """``base`` (default: the defaults) under the motion profile ``motion``: ``"quintic"`` also moves free
+    lifts at the first profile's 0.25 m/s."""
+    base = base or ControlConfig()
+    if motion == "quintic":
+        return replace(base, motion="quintic", free_speed_mps=0.25)
+    return replace(base, motion=motion)
 
 
 def precision_cell() -> CellConfig:

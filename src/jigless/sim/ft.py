@@ -15,6 +15,7 @@ static, as in the paper).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -23,6 +24,38 @@ from numpy.typing import NDArray
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 """Gravity in the world frame [m/s^2] (MuJoCo's default)."""
+
+
+TARE_WINDOW_S = 0.05
+"""A steady tare averages the raw wrench over windows this long [s] ..."""
+TARE_STEADY_N = 0.02
+TARE_STEADY_NM = 0.002
+"""... until two consecutive windows' means agree within this force [N] and torque [N·m] ..."""
+TARE_MAX_S = 0.6
+"""... or for at most this long [s]."""
+
+
+def steady_wrench(
+    read: Callable[[], NDArray[np.float64]], step: Callable[[], None], dt: float
+) -> NDArray[np.float64]:
+    """The raw wrench (6,) to tare with once the reading is steady: means of ``read()`` over windows of
+    :data:`TARE_WINDOW_S` (one ``step()`` of ``dt`` [s] per sample) until two consecutive means agree within
+    :data:`TARE_STEADY_N` and :data:`TARE_STEADY_NM` (a held part that still swings after a fast move reads
+    its inertial forces), the last mean after :data:`TARE_MAX_S` at most."""
+    n = max(1, round(TARE_WINDOW_S / dt))
+    last: NDArray[np.float64] | None = None
+    mean = np.zeros(6)
+    for _ in range(max(2, round(TARE_MAX_S / TARE_WINDOW_S))):
+        mean = np.zeros(6)
+        for _k in range(n):
+            step()
+            mean += read()
+        mean /= n
+        change = np.abs(mean - last) if last is not None else None
+        if change is not None and np.all(change[:3] < TARE_STEADY_N) and np.all(change[3:] < TARE_STEADY_NM):
+            break
+        last = mean
+    return mean
 
 
 @dataclass

@@ -26,6 +26,12 @@ INSERT_TOL_M = 0.0015
 """Insertion is claimed when the TCP ends within this of its seated height [m]."""
 
 
+DESCENT_SPEED_MPS = 0.25
+"""Mean speed of the straight descents to a grasp (the open pads clear of the part by the CAD widths) and
+to the place height (the part clear of its mate) [m/s]."""
+STALL_S = 0.2
+"""A push that has moved the part less than the cell's stall distance over this long has done what it can
+[s] (the place, insertion and press end there instead of at their timeouts)."""
 PAD_REACH_M = 0.001
 """Parts below narrower than the moving part by more than this are clear of the finger pads [m]."""
 
@@ -93,7 +99,7 @@ class CadPlaceInsert:
             base = knowledge.parts[knowledge.plan.base]
             near = memory.base_xy or knowledge.assembly_area
             # carry the part high while the camera looks, so it never hides the target
-            cell.move_linear(Pose.from_arrays((*cell.tool_pose().position[:2], lift_z + LIFT_M), down), 0.25)
+            cell.move_linear(Pose.from_arrays((*cell.tool_pose().position[:2], lift_z + LIFT_M), down))
             found = locate(cell, recv.top_z - base.bottom_z, near, AREA_SEARCH_M, recv.outer_radius)
             if found is None:
                 return SkillResult(False, cell.time - t0, {"reason": f"{recv.name} not found"})
@@ -123,11 +129,11 @@ def grasp_at(cell: Cell, facts: PartFacts, tcp_z: float, xy: tuple[float, float]
     and centre of mass, tool z down), lift; returns the jaw width [m] the jaws stopped at."""
     cell.move_to(Pose.from_arrays((xy[0], xy[1], facts.height + 0.05), down))
     with cell.phase("grasp"):
-        cell.move_linear(Pose.from_arrays((xy[0], xy[1], tcp_z), down), speed_mps=0.15)
+        cell.move_linear(Pose.from_arrays((xy[0], xy[1], tcp_z), down), speed_mps=DESCENT_SPEED_MPS)
         cell.grip()
         width = cell.gripper_width()
         declare_payload(cell, facts, tcp_z)
-        cell.move_linear(Pose.from_arrays((xy[0], xy[1], facts.height + LIFT_M), down), speed_mps=0.25)
+        cell.move_linear(Pose.from_arrays((xy[0], xy[1], facts.height + LIFT_M), down))
     return width
 
 
@@ -156,7 +162,7 @@ def place_insert_at(
     seat_z = prims[Action.INSERT].tcp_height
     cell.move_to(Pose.from_arrays((target[0], target[1], place_z + LIFT_M * 0.5), down))
     with cell.phase("place"):
-        cell.move_linear(Pose.from_arrays((target[0], target[1], place_z), down), speed_mps=0.15)
+        cell.move_linear(Pose.from_arrays((target[0], target[1], place_z), down), speed_mps=DESCENT_SPEED_MPS)
     seat = Pose.from_arrays((target[0], target[1], seat_z), down)
     push = (0.0, 0.0, -prims[Action.INSERT].force_n)
     if step.joint.type != JointType.BASE:
@@ -171,7 +177,12 @@ def place_insert_at(
         light = _force_control_z(cell)  # the push alone presses
         with cell.phase("place"):
             cell.move_compliant(
-                seat, force=(0.0, 0.0, -SEARCH_PUSH_N), speed_mps=0.03, timeout_s=0.8, stiffness=light
+                seat,
+                force=(0.0, 0.0, -SEARCH_PUSH_N),
+                speed_mps=0.03,
+                timeout_s=0.8,
+                stiffness=light,
+                stall_s=STALL_S,
             )
         on_face = cell.tool_pose().position[2] > seat_z + step.joint.depth - SEARCH_ENGAGED_M
         lost = on_face and not _spiral_search(cell, search_xy or target, down, search_radius_m)
@@ -182,20 +193,22 @@ def place_insert_at(
         lift_xy = (float(here[0]), float(here[1]))
         home = Pose.from_arrays((here[0], here[1], seat_z), down)
         with cell.phase("insert"):
-            res = cell.move_compliant(home, force=push, speed_mps=0.03, timeout_s=2.0)
+            res = cell.move_compliant(home, force=push, speed_mps=0.03, timeout_s=2.0, stall_s=STALL_S)
     else:
         with cell.phase("insert"):
-            res = cell.move_compliant(seat, force=push, speed_mps=0.03, timeout_s=2.0)
+            res = cell.move_compliant(seat, force=push, speed_mps=0.03, timeout_s=2.0, stall_s=STALL_S)
     reached = abs(cell.tool_pose().position[2] - seat_z) < INSERT_TOL_M
     cell.release()
     cell.set_payload(0.0)
     if Action.PRESS in prims:
         with cell.phase("press"):
             reached, res = _press(cell, lift_xy, down, prims[Action.PRESS])
-    cell.move_linear(Pose.from_arrays((lift_xy[0], lift_xy[1], lift_z + LIFT_M), down), speed_mps=0.25)
+    cell.move_linear(Pose.from_arrays((lift_xy[0], lift_xy[1], lift_z + LIFT_M), down))
     return reached, res
 
 
+PRESS_CLOSE_M = 0.002
+"""The jaws close for a press at full speed until their pads are this far apart [m]."""
 PRESS_CLEARANCE_M = 0.008
 """The closed jaws start their press this far above the seated part's top face [m]."""
 
@@ -206,10 +219,12 @@ def _press(cell: Cell, xy: tuple[float, float], down: Quat, press: Primitive) ->
     off before opening did worse: 46 against 48 of 50 metal tops seated.)"""
     above = Pose.from_arrays((xy[0], xy[1], press.tcp_height + PRESS_CLEARANCE_M), down)
     cell.move_linear(above, speed_mps=0.05)
-    cell.grip()
+    cell.grip(approach_width_m=PRESS_CLOSE_M)  # nothing between the jaws: closed at full speed
     home = Pose.from_arrays((xy[0], xy[1], press.tcp_height), down)
     cell.annotate("press_force_n", press.force_n)
-    res = cell.move_compliant(home, force=(0.0, 0.0, -press.force_n), speed_mps=0.03, timeout_s=1.0)
+    res = cell.move_compliant(
+        home, force=(0.0, 0.0, -press.force_n), speed_mps=0.03, timeout_s=1.0, stall_s=STALL_S
+    )
     reached = abs(cell.tool_pose().position[2] - press.tcp_height) < INSERT_TOL_M
     cell.release()
     return reached, res

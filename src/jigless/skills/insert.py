@@ -74,7 +74,7 @@ class InsertSkill:
         down = tool_down()
         lift_z = max(f.top_z for f in knowledge.parts.values()) - base.bottom_z
         # carry the part high while the camera looks, so it never hides the target
-        cell.move_linear(Pose.from_arrays((*cell.tool_pose().position[:2], lift_z + LIFT_M), down), 0.25)
+        cell.move_linear(Pose.from_arrays((*cell.tool_pose().position[:2], lift_z + LIFT_M), down))
         near = memory.base_xy or knowledge.assembly_area
         found = locate(cell, recv.top_z - base.bottom_z, near, AREA_SEARCH_M, recv.outer_radius)
         if found is None:
@@ -104,7 +104,7 @@ class InsertSkill:
         cell.release()
         cell.set_payload(0.0)
         here = cell.tool_pose().position
-        cell.move_linear(Pose.from_arrays((here[0], here[1], lift_z + LIFT_M), down), speed_mps=0.25)
+        cell.move_linear(Pose.from_arrays((here[0], here[1], lift_z + LIFT_M), down))
         info: dict[str, object] = {
             "located_xy": found,
             "aim_xy": (round(aim[0], 6), round(aim[1], 6)),

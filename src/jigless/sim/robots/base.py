@@ -13,8 +13,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
+import numpy as np
 
 from jigless.errors import ConfigError
+from jigless.planning.trajectory import JointLimits
 
 
 @dataclass(frozen=True)
@@ -51,6 +53,10 @@ class RobotModel:
         kp: joint position gains of the joint-PD actuators [N·m/rad].
         kd: joint damping gains of the joint-PD actuators [N·m·s/rad].
         torque_limits: joint torque limits [N·m] (the actuators saturate there).
+        speed_limits: joint speed limits [rad/s] (the data sheet's).
+        accel_limits: joint acceleration limits of planned trajectories [rad/s²] (a choice where the data
+            sheet gives none: what the torque limits allow with the heaviest payload, with margin).
+        jerk_limits: joint jerk limits of planned trajectories [rad/s³].
         flange: name of the flange body (without prefix).
         build: the robot module's builder; use :meth:`add`.
         base_pos: where the cell mounts the robot's base on the table, world frame [m]. The table's layout
@@ -68,6 +74,9 @@ class RobotModel:
     kp: tuple[float, ...]
     kd: tuple[float, ...]
     torque_limits: tuple[float, ...]
+    speed_limits: tuple[float, ...]
+    accel_limits: tuple[float, ...]
+    jerk_limits: tuple[float, ...]
     flange: str
     build: Builder = field(repr=False, compare=False)
     base_pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -81,6 +90,9 @@ class RobotModel:
             ("kp", self.kp),
             ("kd", self.kd),
             ("torque_limits", self.torque_limits),
+            ("speed_limits", self.speed_limits),
+            ("accel_limits", self.accel_limits),
+            ("jerk_limits", self.jerk_limits),
         ):
             if len(v) != n:
                 raise ConfigError(f"robot {self.name!r}: {what} has {len(v)} entries for {n} joints")
@@ -91,6 +103,13 @@ class RobotModel:
             len(self.rest_weights) != n or sum(w > 0 for w in self.rest_weights) > n - 6
         ):
             raise ConfigError(f"robot {self.name!r}: rest_weights need {n} entries, at most {n - 6} nonzero")
+
+    @property
+    def limits(self) -> JointLimits:
+        """The joint speed, acceleration and jerk limits of planned trajectories."""
+        return JointLimits(
+            np.array(self.speed_limits), np.array(self.accel_limits), np.array(self.jerk_limits)
+        )
 
     @property
     def dof(self) -> int:

@@ -120,6 +120,13 @@ here that look is 0.45 m out and the grasp at the farthest slot 0.76 m (the elbo
 REST_WEIGHTS = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
 """The IK holds A3 (the upper arm's roll, which swings the elbow about the shoulder–wrist line) at its home
 angle where the target allows: with A3 = 0 the arm works in the vertical plane of A1, elbow up."""
+SPEED_LIMITS = tuple(math.radians(v) for v in (85.0, 85.0, 100.0, 75.0, 130.0, 135.0, 135.0))
+"""Joint speed limits [rad/s]: A1–A7 85, 85, 100, 75, 130, 135, 135 °/s (LBR iiwa 14 R820 data sheet)."""
+ACCEL_LIMITS = (5.0,) * 7
+"""Joint acceleration limits of planned moves [rad/s²] (KUKA publishes none; tested against the torque
+limits as the UR5e's)."""
+JERK_LIMITS = (50.0,) * 7
+"""Joint jerk limits of planned moves [rad/s³]: full acceleration within 0.1 s."""
 KP = (6000.0, 5000.0, 3000.0, 3300.0, 500.0, 500.0, 300.0)
 """Joint position gains [N·m/rad]. With :data:`KD` they give the joint servos the UR5e's settle behaviour:
 at home, with the effective joint inertias I (1.89, 3.11, 1.23, 1.38, 0.16, 0.17, 0.10 kg·m²), the natural
@@ -200,6 +207,9 @@ KUKA_IIWA14 = RobotModel(
     kp=KP,
     kd=KD,
     torque_limits=TORQUE_LIMITS,
+    speed_limits=SPEED_LIMITS,
+    accel_limits=ACCEL_LIMITS,
+    jerk_limits=JERK_LIMITS,
     flange="flange",
     build=add_iiwa14,
     base_pos=BASE_POS,

@@ -24,6 +24,13 @@ MASSES = (3.761, 8.058, 2.846, 1.37, 1.3, 0.365)
 """Link masses [kg]."""
 TORQUE_LIMITS = (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)
 """Joint torque limits [N·m]."""
+SPEED_LIMITS = (math.pi,) * 6
+"""Joint speed limits [rad/s]: 180°/s on every joint (UR5e data sheet)."""
+ACCEL_LIMITS = (15.0,) * 6
+"""Joint acceleration limits of planned moves [rad/s²] (UR publishes none). At 15 rad/s² a stack4 trial's
+peak joint torques stay below 60 % of the limits (measured: 52 % on the shoulder pan); tested below them."""
+JERK_LIMITS = (300.0,) * 6
+"""Joint jerk limits of planned moves [rad/s³]: full acceleration within 0.05 s."""
 JOINT_NAMES = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
 LINK_RADII = (0.06, 0.054, 0.045, 0.04, 0.04, 0.035)
 """Capsule radii of the links [m] (looks and arm collisions)."""
@@ -119,6 +126,9 @@ UR5E = RobotModel(
     kp=KP,
     kd=KD,
     torque_limits=TORQUE_LIMITS,
+    speed_limits=SPEED_LIMITS,
+    accel_limits=ACCEL_LIMITS,
+    jerk_limits=JERK_LIMITS,
     flange="flange",
     build=add_ur5e,
 )
