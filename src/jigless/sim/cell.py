@@ -28,7 +28,7 @@ from jigless.sim.ft import Payload, calibrated_ft, steady_wrench
 from jigless.sim.gripper import TCP_OFFSET_M
 from jigless.sim.grippers import gripper_model
 from jigless.sim.jaws import JawServo
-from jigless.sim.joint_servo import GRIP_TOL_RAD, JointServo, PayloadCarrier
+from jigless.sim.joint_servo import JointServo, PayloadCarrier
 from jigless.sim.robots import ROBOTS
 from jigless.sim.sensors import DepthImage, Wrench
 from jigless.sim.timeline import Observer, Timeline, timed
@@ -245,9 +245,7 @@ class Cell:
 
     # ---- actuators ------------------------------------------------------------------------------------
     def _check(self) -> None:
-        w = self._d.warning
-        bad = [i for i in range(len(w)) if w[i].number > 0]
-        if bad:
+        if bad := [i for i, w in enumerate(self._d.warning) if w.number > 0]:
             raise SimulationError(f"MuJoCo warning(s) {bad} at t={self.time:.3f} s")
 
     @timed("wait")
@@ -442,16 +440,15 @@ class Cell:
         self._check()
         return MotionResult(reached, self.time - t0, math.sqrt(max_f2), aborted, stopped, stalled)
 
-    def _jaws(self, target: float, approach: float | None = None) -> MotionResult:
-        """Drive the jaw command to ``target`` (finger travel [m]), then hold: at full speed to ``approach``
-        (travel [m]) if given, then at the configured speed (opening: at full speed)."""
+    def _jaws(
+        self, target: float, approach: float | None = None, contact: float | None = None
+    ) -> MotionResult:
+        """Drive the jaws to ``target`` (finger travel [m]) and hold (``JawServo.drive``)."""
         t0 = self.time
         closing = self._jaw_servo.closing(target)
-        if closing:
-            self._servo.hold(GRIP_TOL_RAD)
-        elif self._ft.payload.mass > 0.0:  # a part is let go where it is; empty jaws open while settling
+        if closing or self._ft.payload.mass > 0.0:  # empty jaws open while the arm settles
             self._servo.hold()
-        self._jaw_servo.drive(target, approach, self.cfg.gripper.jaw_speed_mps)
+        self._jaw_servo.drive(target, approach, self.cfg.gripper.jaw_speed_mps, contact)
         if closing or not self._servo.time_optimal:
             self.wait(GRIP_SETTLE_S)
         else:  # opened: the next move needs the pads clear of the part, not the jaws at rest
@@ -459,16 +456,18 @@ class Cell:
         return MotionResult(True, self.time - t0)
 
     @timed("grasp")
-    def grip(self, approach_width_m: float | None = None) -> MotionResult:
+    def grip(
+        self, approach_width_m: float | None = None, contact_speed_mps: float | None = None
+    ) -> MotionResult:
         """Close the jaws until they stop on the part; the force saturates at the configured grip force.
 
         The jaws close at the configured speed (``GripperConfig.jaw_speed_mps``); with ``approach_width_m``
-        [m] they first move at the gripper's full speed until the pads are that far apart (a skill that
-        knows the part's width from CAD closes fast to just outside it). A gripper that stops on an object
-        (an electric one's object detection) ends the stroke as soon as the jaws stall on the part."""
+        [m] they first move at the gripper's full speed until the pads are that far apart (a skill that knows
+        the part's width from CAD closes fast to just outside it), with ``contact_speed_mps`` [m/s] meet the
+        part at that speed. A gripper that stops on an object ends the stroke when the jaws stall on it."""
         stroke = self.cfg.gripper.stroke_m
         approach = None if approach_width_m is None else 0.5 * (stroke - approach_width_m)
-        return self._jaws(stroke / 2, approach)
+        return self._jaws(stroke / 2, approach, contact_speed_mps)
 
     @timed("release")
     def release(self) -> MotionResult:

@@ -52,10 +52,12 @@ class JawServo:
         """Whether a command to ``target`` (finger travel [m]) closes the jaws."""
         return target > float(self._d.qpos[self._jaw])
 
-    def drive(self, target: float, approach: float | None, close_speed: float) -> None:
+    def drive(
+        self, target: float, approach: float | None, close_speed: float, contact_speed: float | None = None
+    ) -> None:
         """Drive the command to ``target`` (finger travel [m]): at full speed to ``approach`` (travel [m]) if
-        given, then closing at ``close_speed`` [m/s] (stopping on a part where the gripper does), opening at
-        full speed."""
+        given, then closing at ``contact_speed`` [m/s] until the pads meet the part, if given, and on at
+        ``close_speed`` (stopping there where the gripper stops on an object); opening at full speed."""
         start = float(self._d.qpos[self._jaw])
         closing = target > start
         if closing and self._stops_on_object:
@@ -63,14 +65,18 @@ class JawServo:
             start = max(start, float(self._d.ctrl[self._act[0]]))
         if approach is not None and start < approach < target:
             start = self.ramp(start, approach, self._full_speed)
-        speed = close_speed if closing else self._full_speed
-        self.ramp(start, target, speed, stop_on_stall=closing and self._stops_on_object)
+        if not closing:
+            self.ramp(start, target, self._full_speed)
+            return
+        if contact_speed is not None:  # gently onto the part, then on as configured
+            start = self.ramp(start, target, contact_speed, on_stall="return")
+        self.ramp(start, target, close_speed, on_stall="jump" if self._stops_on_object else "go")
 
-    def ramp(self, start: float, target: float, speed: float, stop_on_stall: bool = False) -> float:
-        """Move the jaw command from ``start`` to ``target`` (finger travel [m]) at ``speed`` [m/s]; with
-        ``stop_on_stall``, jump to ``target`` as soon as the jaws stall on a part (the command leads them by
-        :data:`JAW_STALL_M`: the squeeze has begun, and the jump raises it to the grip force at once).
-        Returns the last command."""
+    def ramp(self, start: float, target: float, speed: float, on_stall: str = "go") -> float:
+        """Move the jaw command from ``start`` to ``target`` (finger travel [m]) at ``speed`` [m/s]. Once the
+        jaws stall on a part (the command leads them by :data:`JAW_STALL_M`: the squeeze has begun),
+        ``on_stall`` "jump" sets the command to ``target`` (raising the squeeze to the grip force at once) and
+        "return" stops the ramp there; "go" ramps on. Returns the last command."""
         d, a, sub = self._d, self._act, self._sub
         n = max(1, math.ceil(abs(target - start) / (speed * self._dt)))
         for k in range(1, n + 1):
@@ -79,7 +85,9 @@ class JawServo:
             mujoco.mj_step(self._m, d, sub)
             if self.observer is not None:
                 self.observer.on_step(self.watched)
-            if stop_on_stall and cmd - float(d.qpos[self._jaw]) > JAW_STALL_M:
+            if on_stall != "go" and cmd - float(d.qpos[self._jaw]) > JAW_STALL_M:
+                if on_stall == "return":
+                    return cmd
                 d.ctrl[a] = target
                 return target
         return target

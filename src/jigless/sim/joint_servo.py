@@ -10,8 +10,9 @@ Two motion profiles (``ControlConfig.motion``):
   takes (M: the arm's joint-space inertia where the move starts). A free move ends when the arm is within
   :data:`PASS_TOL_RAD` of its goal; the settle is left to what comes next and paid only where needed: a move
   that starts from there starts from the reference (a blend, no stop), a picture waits until the arm is
-  still (:meth:`JointServo.still`), gripping waits for :data:`GRIP_TOL_RAD`, contact and letting a part go
-  for the fine settle (:meth:`JointServo.hold`).
+  still (:meth:`JointServo.still`), gripping, contact and letting a part go wait for the fine settle
+  (:meth:`JointServo.hold`: jaws that close on a thin shaft's top while the arm still moves by 0.1 mm
+  squeezed it up 1.7 mm in 3 of 120 development trials).
 - ``"quintic"``: the first profile (configurations written before the field existed): quintic blends at
   one peak joint speed, and every move settles finely at its end.
 """
@@ -35,9 +36,6 @@ SETTLE_MAX_S = 0.6
 """... or after this long [s] (the same bound for every criterion)."""
 PASS_TOL_RAD = 2e-3
 """A free move of the time-optimal profile has arrived when every joint is within this of its goal [rad]."""
-GRIP_TOL_RAD = 2e-4
-"""Before the jaws close, every joint within this of its goal [rad] (≈ 0.15 mm at the reach: the jaws
-centre the part across them; along them it stays where the pads meet it) ..."""
 STILL_SPEED_RADPS = 0.01
 """The arm is still enough for a picture when every joint turns slower than this [rad/s] (≈ 5 mm/s at the
 camera: under 0.1 mm of blur in a 10 ms exposure)."""

@@ -26,6 +26,11 @@ INSERT_TOL_M = 0.0015
 """Insertion is claimed when the TCP ends within this of its seated height [m]."""
 
 
+GRASP_APPROACH_M = 0.004
+"""The jaws close at full speed until their pads are this much wider than the part (CAD) [m] ..."""
+GRASP_CONTACT_SPEED_MPS = 0.03
+"""... then onto it at this speed per jaw [m/s]: at 0.1 m/s the pads' impact squeezed a light 8 mm shaft up
+1.7 mm in the jaws in 3 of 120 development trials (it then missed its snap fit)."""
 DESCENT_SPEED_MPS = 0.25
 """Mean speed of the straight descents to a grasp (the open pads clear of the part by the CAD widths) and
 to the place height (the part clear of its mate) [m/s]."""
@@ -130,7 +135,7 @@ def grasp_at(cell: Cell, facts: PartFacts, tcp_z: float, xy: tuple[float, float]
     cell.move_to(Pose.from_arrays((xy[0], xy[1], facts.height + 0.05), down))
     with cell.phase("grasp"):
         cell.move_linear(Pose.from_arrays((xy[0], xy[1], tcp_z), down), speed_mps=DESCENT_SPEED_MPS)
-        cell.grip()
+        cell.grip(2 * facts.outer_radius + GRASP_APPROACH_M, GRASP_CONTACT_SPEED_MPS)
         width = cell.gripper_width()
         declare_payload(cell, facts, tcp_z)
         cell.move_linear(Pose.from_arrays((xy[0], xy[1], facts.height + LIFT_M), down))
@@ -207,6 +212,9 @@ def place_insert_at(
     return reached, res
 
 
+PRESS_HOLD_S = 0.5
+"""A press holds its force this long at the seated depth [s] (a snap-fit lip gives way under a sustained
+push: at 0.2 s one development trial's top stayed 1.1 mm high)."""
 PRESS_CLOSE_M = 0.002
 """The jaws close for a press at full speed until their pads are this far apart [m]."""
 PRESS_CLEARANCE_M = 0.008
@@ -223,7 +231,7 @@ def _press(cell: Cell, xy: tuple[float, float], down: Quat, press: Primitive) ->
     home = Pose.from_arrays((xy[0], xy[1], press.tcp_height), down)
     cell.annotate("press_force_n", press.force_n)
     res = cell.move_compliant(
-        home, force=(0.0, 0.0, -press.force_n), speed_mps=0.03, timeout_s=1.0, stall_s=STALL_S
+        home, force=(0.0, 0.0, -press.force_n), speed_mps=0.03, timeout_s=1.0, stall_s=PRESS_HOLD_S
     )
     reached = abs(cell.tool_pose().position[2] - press.tcp_height) < INSERT_TOL_M
     cell.release()
