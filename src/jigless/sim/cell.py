@@ -446,7 +446,8 @@ class Cell:
         """Drive the jaws to ``target`` (finger travel [m]) and hold (``JawServo.drive``)."""
         t0 = self.time
         closing = self._jaw_servo.closing(target)
-        if closing or self._ft.payload.mass > 0.0:  # empty jaws open while the arm settles
+        # empty jaws open while the arm settles; a grasp staged in the jaws is loaded at once
+        if (closing and not self._jaw_servo.staged()) or self._ft.payload.mass > 0.0:
             self._servo.hold()
         self._jaw_servo.drive(target, approach, self.cfg.gripper.jaw_speed_mps, contact)
         if closing or not self._servo.time_optimal:

@@ -52,6 +52,10 @@ class JawServo:
         """Whether a command to ``target`` (finger travel [m]) closes the jaws."""
         return target > float(self._d.qpos[self._jaw])
 
+    def staged(self) -> bool:
+        """Whether the command already leads the jaws onto a part (a grasp staged by ``hold_in_gripper``)."""
+        return float(self._d.ctrl[self._act[0]]) > float(self._d.qpos[self._jaw]) + 1e-5
+
     def drive(
         self, target: float, approach: float | None, close_speed: float, contact_speed: float | None = None
     ) -> None:
