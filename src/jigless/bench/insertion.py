@@ -130,7 +130,9 @@ def plot_rows(rows: list[dict[str, Any]], path: Path) -> None:
         axes[0].bar(pos, [100 * r["success_rate"] for r in rr], width, label=s)
         mean = np.array([r["mean_time_s"] for r in rr], dtype=float)
         p95 = np.array([r["p95_time_s"] for r in rr], dtype=float)
-        axes[1].bar(pos, mean, width, yerr=[np.zeros_like(mean), np.nan_to_num(p95 - mean)], capsize=2)
+        # (equal times give a p95 a rounding below their mean: the whisker is never negative)
+        above = np.maximum(0.0, np.nan_to_num(p95 - mean))
+        axes[1].bar(pos, mean, width, yerr=[np.zeros_like(mean), above], capsize=2)
         axes[2].bar(pos, [r["mean_max_force_n"] for r in rr], width)
     for ax, title in zip(
         axes,
