@@ -228,3 +228,12 @@ def test_the_entry_chamfer_is_read_from_the_cad():
         sh = shaft_hole(str(sample_path(name)))
         assert sh.chamfer == pytest.approx(p.chamfer * 1e-3, abs=1e-6), name
         assert sh.hole_d - sh.shaft_d == pytest.approx(p.clearance * 1e-3, abs=1e-7)
+
+
+def test_the_insertion_plot_takes_rows_whose_times_are_all_equal(tmp_path):
+    """Every trial the same time: numpy's p95 lies a rounding below the mean; the whisker stays ≥ 0."""
+    from jigless.bench.insertion import plot_rows
+
+    row = {"sample": "a", "strategy": "s", "success_rate": 1.0, "mean_max_force_n": 3.0}
+    plot_rows([{**row, "mean_time_s": 1.0000000000000002, "p95_time_s": 1.0}], tmp_path / "p.png")
+    assert (tmp_path / "p.png").stat().st_size > 0
