@@ -56,6 +56,17 @@ def out_option(name: str) -> Any:
     return option(Path(f"runs/bench-{name}"), "Run directory.")
 
 
+def names_option(text: str, known: Sequence[str], what: str) -> list[str]:
+    """The comma-separated names of a bench option, each one of ``known``; a typed error naming them."""
+    from jigless.errors import ConfigError
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in known]
+    if bad or not names:
+        raise ConfigError(f"unknown {what}(s) {', '.join(bad) or '(none)'}; known: {', '.join(known)}")
+    return names
+
+
 def pct(v: float | None) -> str:
     """A rate as a whole percentage ('-' for none)."""
     return "-" if v is None else f"{100 * v:.0f} %"

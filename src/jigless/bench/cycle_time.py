@@ -17,9 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from jigless.bench.base import Bench, Progress, option, out_option
+from jigless.bench.base import Bench, Progress, names_option, option, out_option
 from jigless.bench.seeds import held_out
-from jigless.errors import ConfigError
 from jigless.runs.campaign import append_jsonl
 from jigless.sim.config import MOTIONS, profile_control
 
@@ -35,19 +34,11 @@ class CycleTimeOptions:
     out: Path = out_option("cycle-time")
 
 
-def _names(text: str, known: list[str] | tuple[str, ...], what: str) -> list[str]:
-    names = [n.strip() for n in text.split(",") if n.strip()]
-    bad = [n for n in names if n not in known]
-    if bad or not names:
-        raise ConfigError(f"unknown {what}(s) {', '.join(bad) or '(none)'}; known: {', '.join(known)}")
-    return names
-
-
 def _settings(o: CycleTimeOptions) -> list[tuple[str, str]]:
     from jigless.skills.registry import SKILL_SETS
 
-    skills = _names(o.skills, list(SKILL_SETS), "skill set")
-    return [(s, m) for s in skills for m in _names(o.motions, MOTIONS, "motion profile")]
+    skills = names_option(o.skills, list(SKILL_SETS), "skill set")
+    return [(s, m) for s in skills for m in names_option(o.motions, MOTIONS, "motion profile")]
 
 
 def _total(o: CycleTimeOptions) -> int:

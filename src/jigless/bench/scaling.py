@@ -18,9 +18,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from jigless.bench.base import Bench, Progress, option, out_option
+from jigless.bench.base import Bench, Progress, names_option, option, out_option
 from jigless.bench.seeds import held_out
-from jigless.errors import ConfigError
 
 BACKEND_NAMES = ("process", "ray")
 
@@ -39,13 +38,7 @@ class ScalingOptions:
 
 
 def _backends(o: ScalingOptions) -> list[str]:
-    names = [b.strip() for b in o.backends.split(",") if b.strip()]
-    bad = [b for b in names if b not in BACKEND_NAMES]
-    if bad or not names:
-        raise ConfigError(
-            f"unknown backend(s) {', '.join(bad) or '(none)'}; known: {', '.join(BACKEND_NAMES)}"
-        )
-    return names
+    return names_option(o.backends, BACKEND_NAMES, "backend")
 
 
 def _total(o: ScalingOptions) -> int:

@@ -189,12 +189,10 @@ class JointServo:
         profile's moves have settled already)."""
         if not self.time_optimal:
             return
-        m, d, sub = self._m, self._d, self._sub
+        d = self._d
         t_end = d.time + SETTLE_MAX_S
         while d.time < t_end and np.max(np.abs(d.qvel[self._dof])) >= STILL_SPEED_RADPS:
-            mujoco.mj_step(m, d, sub)
-            if self.observer is not None:
-                self.observer.on_step(self.watched)
+            self.step()
 
     def step(self) -> None:
         """One control step with the commands as they are."""
@@ -205,15 +203,13 @@ class JointServo:
     def settle(self, goal: NDArray[np.float64], tol: float) -> bool:
         """Hold the command at ``goal`` [rad] until every joint is within ``tol`` [rad] of it (at most
         :data:`SETTLE_MAX_S`); whether it got there."""
-        m, d, sub = self._m, self._d, self._sub
+        d = self._d
         d.ctrl[self._act] = goal + self.payload_offset()
         t_end = d.time + SETTLE_MAX_S
         while d.time < t_end:
             if np.max(np.abs(d.qpos[self._q] - goal)) < tol:
                 return True
-            mujoco.mj_step(m, d, sub)
-            if self.observer is not None:
-                self.observer.on_step(self.watched)
+            self.step()
         return bool(np.max(np.abs(d.qpos[self._q] - goal)) < tol)
 
     def release_reference(self) -> None:
