@@ -91,3 +91,14 @@ def test_every_bench_defaults_to_a_held_out_seed(name):
     for key in ("seed", "test_seed"):
         if key in fields:
             assert fields[key].default >= FIRST_HELD_OUT, f"{name}.{key} defaults to a development seed"
+
+
+def test_every_replayable_trial_kind_is_documented():
+    """`jigless replay` re-runs these kinds (runs/replay.py:KINDS); each is named in the architecture page."""
+    from pathlib import Path
+
+    from jigless.runs.replay import KINDS
+
+    doc = (Path(__file__).parents[1] / "docs" / "architecture.md").read_text()
+    kinds = doc[doc.index("Trial kinds (`KINDS`)") :][:2000]
+    assert [k for k in KINDS if f"`{k}`" not in kinds] == []

@@ -94,7 +94,7 @@ def test_a_blinded_camera_sees_no_wheel_and_the_cycle_stores_nothing(short_run):
     tc = run.setup.toycar
     run.setup.camera.set_scene(TableScene())  # the camera's picture: the table alone
     try:
-        row, truth = run.cycle(3)
+        row, truth = run.cycles.cycle(3, None, None)
     finally:
         run.setup.camera.set_scene(tc.scene)
     assert (row.outcome, row.eps_inhand, row.p_lissajous) == ("not_seen", None, None)
@@ -225,7 +225,7 @@ def test_a_run_killed_with_sigkill_keeps_its_cycles_and_resumes(tmp_path: Path):
     _stdout, stderr = resumed.communicate(timeout=300)
     assert resumed.returncode == 0, stderr[-2000:]
     assert _cycles(db) == [0, 1, 2, 3]
-    truth = [json.loads(ln)["cycle"] for ln in (out / "truth.jsonl").read_text().splitlines()]
+    truth = [json.loads(ln)["cycle"] for ln in (out / "trials.jsonl").read_text().splitlines()]
     assert truth == [0, 1, 2, 3]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["cycles"] == 4 and summary["success_rate"] == 1.0

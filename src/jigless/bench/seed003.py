@@ -1,8 +1,9 @@
 """``jigless bench seed003``: seed 003's online self-supervised in-hand error correction, one production run.
 
 The run directory holds the SQLite store (``samples.sqlite``, one row per cycle), the bench's ground truth
-(``truth.jsonl``), ``summary.json``, Figure 11 (cycle time in 5-cycle groups, pick and assembly), Figure 12
-(the decision per cycle) and the map of the in-hand error over the pick area before correction.
+(``trials.jsonl``, a line per cycle, which ``jigless replay RUN_DIR --trial K`` re-runs), ``summary.json``,
+Figure 11 (cycle time in 5-cycle groups, pick and assembly), Figure 12 (the decision per cycle) and the map
+of the in-hand error over the pick area before correction.
 
 Cycle times are simulated (robot motion, settling and exposure, the search); the trainer's wall time is
 reported apart (``train_wall_s``) and never enters a cycle.
@@ -21,7 +22,8 @@ import numpy as np
 from jigless.bench.base import Bench, Progress, measures_table, option, out_option, pct
 from jigless.bench.seeds import held_out
 from jigless.errors import ConfigError
-from jigless.runs.inhand_run import InhandRun, InhandRunConfig
+from jigless.runs.inhand_run import InhandRun
+from jigless.runs.inhand_setup import InhandRunConfig
 from jigless.skills.inhand_correction import Thresholds
 
 GROUP = 5

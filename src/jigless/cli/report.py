@@ -73,7 +73,8 @@ def report(
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: no such run directory")
     interrupted = not (run_dir / "summary.json").exists()
-    if interrupted and (run_dir / "config.json").exists() and (run_dir / "trials.jsonl").exists():
+    assemble_run = (run_dir / "config.json").exists() and not (run_dir / "replays.json").exists()
+    if interrupted and assemble_run and (run_dir / "trials.jsonl").exists():
         write_json(run_dir / "summary.json", summary_from_run_dir(run_dir))
         out.print(f"summarised the {run_dir.name} trials that finished")
     out.print(f"wrote {write_report_with_bar(run_dir, replays, failures)}")

@@ -8,6 +8,7 @@ pictures where it was filmed.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -138,6 +139,18 @@ def failure_facts(kind: str | None, rec: dict[str, Any]) -> list[tuple[str, str]
             ("peak force", f"{rec['peak_force_n']:.1f} N"),
             ("the agent says", str(rec.get("reason") or "-")),
         ]
+    if kind == "cycle":
+        model = rec.get("model_id")
+        return [
+            (
+                "step",
+                f"cycle {rec['index']}: {rec['decision']}" + ("" if model is None else f" (model {model})"),
+            ),
+            ("cell claimed", {"ok": "in", "not_inserted": "not in"}.get(rec["outcome"], rec["outcome"])),
+            ("seat error", f"{rec['seat_error_m'] * 1e3:.3f} mm (tolerance {PLACE_TOL_XY_M * 1e3:.1f} mm)"),
+            ("in-hand offset along the fingers", _mm(rec["inhand_offset"][1])),
+            ("first look's error x, y", f"{_mm(rec['p_hat_error'][0])}, {_mm(rec['p_hat_error'][1])}"),
+        ]
     if kind == "insertion":
         return [
             ("step", "insertion"),
@@ -195,6 +208,10 @@ def _joining_facts(rec: dict[str, Any]) -> list[tuple[str, str]]:
         ("jammed", "yes" if rec.get("jammed") else "no"),
         ("time", f"{rec.get('time_s', float('nan')):.1f} s"),
     ]
+
+
+def _mm(v: float | None) -> str:
+    return "-" if v is None or not math.isfinite(v) else f"{1e3 * v:.3f} mm"
 
 
 def _claim(claimed: bool, ok: bool) -> str:

@@ -10,7 +10,8 @@ Where a trial's configuration is found: an ``assemble`` run's ``config.json``; a
 (:data:`KINDS`) knows how to re-run its records and read their outcome: ``assembly`` (assemble runs,
 bench seed000), ``insertion`` (bench seed001, insertion), ``artmap`` (bench seed004's CA-Assembly
 insertions, each from the agent saved before it), ``joining`` (bench seed002-tactile's joinings),
-``td3`` (bench seed002's evaluation episodes).
+``td3`` (bench seed002's evaluation episodes), ``cycle`` (bench seed003's production cycles, each re-run
+with the cycles before it since the run started, with the models they read).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from typing import Any
 from jigless.errors import ConfigError
 from jigless.runs.artmap_insertion import replay_insertion
 from jigless.runs.campaign import read_trials, write_json
+from jigless.runs.inhand_cycle import replay_cycle
 from jigless.runs.insertion import InsertionTrialConfig, run_insertion_trial
 from jigless.runs.joining import replay_joining
 from jigless.runs.td3_episode import replay_td3_episode
@@ -81,6 +83,11 @@ def _joining(_run_dir: Path, cfg: dict[str, Any], record: dict[str, Any], rec: R
     return replay_joining(cfg, int(record["trial"]), rec)
 
 
+def _cycle_errors(r: dict[str, Any]) -> list[float]:
+    vals = [r["seat_error_m"], *r["inhand_offset"], *r["p_hat_error"]]
+    return [float(v) for v in vals if v is not None and math.isfinite(float(v))]
+
+
 KINDS: dict[str, TrialKind] = {
     "assembly": TrialKind(
         _assembly,
@@ -111,6 +118,12 @@ KINDS: dict[str, TrialKind] = {
         lambda r: [r["position_error_m"], r["lateral_error_m"], r["height_error_m"]],
         lambda r: [bool(r["joined"]), bool(r["jammed"])],
         lambda r: not r["joined"],
+    ),
+    "cycle": TrialKind(
+        replay_cycle,
+        _cycle_errors,
+        lambda r: [bool(r["seated"]), r["outcome"] == "ok", r["decision"] == "deploy"],
+        lambda r: not r["seated"],
     ),
 }
 """Trial kinds that can be replayed, by the name a run directory records."""
