@@ -173,6 +173,11 @@ def test_t_score_can_ask_r2_of_the_fingers_axis_only():
     assert decide(near, _Model(5e-5), Thresholds()).action is Action.CORRECTIVE
     assert decide(near, _Model(5e-5), Thresholds(r2_axes=("y",))).action is Action.DEPLOY
     assert decide(near, _Model(2e-4), Thresholds(r2_axes=("y",))).action is Action.CORRECTIVE
+    flat = _Model(5e-5)
+    flat.scores = (AxisScore(0.1, 5e-5), AxisScore(-0.2, 2e-5))  # an error that hardly varies: R² ~ 0
+    assert decide(near, flat, Thresholds(r2_axes=("y",))).action is Action.CORRECTIVE
+    assert decide(near, flat, Thresholds(r2_axes=())).action is Action.DEPLOY  # T_MAE alone
+    assert decide(near, _Model(2e-4), Thresholds(r2_axes=())).action is Action.CORRECTIVE
     with pytest.raises(ConfigError, match="r2_axes"):
         Thresholds(r2_axes=("z",))
 

@@ -22,6 +22,7 @@ import numpy as np
 from jigless.bench.base import Bench, Progress, measures_table, option, out_option, pct
 from jigless.bench.seeds import held_out
 from jigless.errors import ConfigError
+from jigless.learning.inhand_transfer import OFFSET_SUFFIX
 from jigless.runs.inhand_run import InhandRun
 from jigless.runs.inhand_setup import InhandRunConfig
 from jigless.skills.inhand_correction import Thresholds
@@ -46,14 +47,21 @@ class Seed003Options:
     mae_max_mm: float = option(
         0.1, "T_MAE, the largest cross-validated MAE on each axis [mm] (the paper: 0.1)."
     )
-    r2_axes: str = option("xy", "Axes whose R² T_score asks: xy (the paper) or y (the fingers' axis only).")
+    r2_axes: str = option(
+        "xy", "Axes whose R² T_score asks: xy (the paper), y (the fingers' axis only) or none (T_MAE alone)."
+    )
+    transfer: bool = option(
+        True,
+        "After a drift, deploy the old model plus an offset fit to the new samples while it meets T_score "
+        "(--no-transfer: the paper's way, a model of the new samples alone).",
+    )
     wait_for_training: bool = option(False, "Let each cycle wait for its training (reproducible runs).")
     resume: str = option("", "Continue the killed run whose store is this file (its folder is the run).")
     out: Path = out_option("seed003")
 
     def __post_init__(self) -> None:
-        if self.r2_axes not in ("xy", "y"):
-            raise ConfigError(f"r2_axes must be 'xy' or 'y', got {self.r2_axes!r}")
+        if self.r2_axes not in ("xy", "y", "none"):
+            raise ConfigError(f"r2_axes must be 'xy', 'y' or 'none', got {self.r2_axes!r}")
         if self.drift not in ("camera", "station"):
             raise ConfigError(f"drift must be 'camera' or 'station', got {self.drift!r}")
         if self.drift_at >= self.cycles:
@@ -74,8 +82,9 @@ def run_config(o: Seed003Options) -> InhandRunConfig:
             r2_min=o.r2_min,
             mae_max_m=1e-3 * o.mae_max_mm,
             datadrift_m=1e-3 * o.datadrift_mm,
-            r2_axes=tuple(o.r2_axes),
+            r2_axes=() if o.r2_axes == "none" else tuple(o.r2_axes),
         ),
+        transfer=o.transfer,
         wait_for_training=o.wait_for_training,
     )
 
@@ -119,6 +128,7 @@ def _summary(run: InhandRun, config: InhandRunConfig) -> dict[str, Any]:
     first5, last5 = float(times[:GROUP].mean()), float(times[-GROUP:].mean())
     deployed = [int(r.cycle or 0) for r in rows if r.decision == "deploy"]
     models = run.store.model_rows()
+    adapted = {int(str(m["model_id"])) for m in models if str(m["name_y"]).endswith(OFFSET_SUFFIX)}
     latest = run.store.latest_model()
     model = latest[1] if latest else None
     # the in-hand error before correction: along the fingers, where a grasp at P̂ would have left the wheel
@@ -147,7 +157,10 @@ def _summary(run: InhandRun, config: InhandRunConfig) -> dict[str, Any]:
         "model_mae_y_mm": round(1e3 * model.scores[1].mae_m, 4) if model else None,
         "model_r2": [round(s.r2, 4) for s in model.scores] if model else None,
         "selected_models": list(model.names) if model else None,
-        "models_trained": len(models),
+        "models_trained": len(models) - len(adapted),
+        "transfer": config.transfer,
+        "models_adapted": len(adapted),
+        "adapted_deployments": sum(r.decision == "deploy" and r.model_id in adapted for r in rows),
         "train_wall_s": round(float(sum(float(str(m["train_wall_s"])) for m in models)), 2),
         "calibration_reprojection_px": round(run.setup.calibration["calibration_reprojection_px"], 4),
         "handeye_errors": run.setup.calibration["handeye_errors"],
@@ -161,7 +174,7 @@ def _summary(run: InhandRun, config: InhandRunConfig) -> dict[str, Any]:
         "t_score": {
             "r2_min": config.thresholds.r2_min,
             "mae_max_mm": round(1e3 * config.thresholds.mae_max_m, 6),
-            "r2_axes": "".join(config.thresholds.r2_axes),
+            "r2_axes": "".join(config.thresholds.r2_axes) or "none",
         },
         "drift_at": config.drift_at,
         "drift": config.drift if config.drift_at is not None else None,
@@ -223,6 +236,8 @@ def tables(summary: dict[str, Any], _o: Seed003Options) -> list[Any]:
     if summary.get("drift_at") is not None:
         flat["drift"] = f"{summary['drift']} at cycle {summary['drift_at']}"
         flat["cycles_to_recover"] = summary["recovery"]["cycles_to_recover"]
+        flat["transfer"] = summary["transfer"]
+        flat["adapted_deployments"] = summary["adapted_deployments"]
     return [measures_table(flat, "seed 003 — online in-hand error correction", 4)]
 
 
@@ -234,7 +249,8 @@ def headline(summary: dict[str, Any], _o: Seed003Options) -> str:
         f"{summary['first_deployment_cycle']} (paper 25)"
     )
     if summary.get("t_score", {}).get("r2_axes", "xy") != "xy":
-        s += f" (T_score's R² asked of {summary['t_score']['r2_axes']} only)"
+        axes = summary["t_score"]["r2_axes"]
+        s += " (T_score's R² asked of no axis)" if axes == "none" else f" (T_score's R² asked of {axes} only)"
     if summary.get("drift_at") is not None:
         rec = summary["recovery"]
         n = rec["cycles_to_recover"]

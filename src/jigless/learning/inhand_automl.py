@@ -137,6 +137,9 @@ class InhandModel:
         x_mean, x_std: input standardisation (2,) [m]; y_mean, y_std: target standardisation (2,) [m].
         n_rejected: samples the IQR rule removed; n_capped: samples the k-means cap removed.
         train_wall_s: wall time of :func:`fit` [s] (never cycle time).
+        fresh_inputs: for a model adapted to a changed cell (:func:`jigless.learning.inhand_transfer.adapt`)
+            the P̂ of the samples taken since the change, shape (m, 2) [m]; None for a model trained from
+            scratch on its ``train_inputs``.
     """
 
     estimators: tuple[Any, Any]
@@ -150,6 +153,7 @@ class InhandModel:
     n_rejected: int
     n_capped: int
     train_wall_s: float
+    fresh_inputs: Array | None = None
 
     @property
     def n_samples(self) -> int:

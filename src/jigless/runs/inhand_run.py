@@ -13,7 +13,10 @@ vouches for itself (its cross-validated MAE within T_MAE, P̂ within T_datadrift
 more than the fit's clearance — a §5 fallback after a deployment, or any corrective cycle — is evidence that
 the cell changed (a knocked camera, a shifted station). After :attr:`InhandRunConfig.stale_after` such misses
 in a row the training set restarts at the first of them, and the model is dropped until one trained on the
-new data passes the thresholds.
+new data passes the thresholds. Beyond the paper (:attr:`InhandRunConfig.transfer`): from the third new
+sample on, the model the misses were measured against, plus the offset that fits the new samples
+(:func:`~jigless.learning.inhand_transfer.adapt`), is scored on them by the same T_score and deployed while
+no model of the new samples alone meets it.
 
 The bench's ground truth (where each wheel lay, the true in-hand offset after the grasp, whether the wheel
 seated) goes to ``trials.jsonl`` beside the store, never into it: the learner reads the store only. Each line
@@ -32,12 +35,13 @@ from pathlib import Path
 import numpy as np
 
 from jigless.learning.inhand_automl import InhandModel
+from jigless.learning.inhand_transfer import MIN_TRANSFER_SAMPLES, adapt
 from jigless.runs.inhand_cycle import STORE, TRIALS, CycleTruth, start_cell, trial_line
 from jigless.runs.inhand_setup import InhandRunConfig
 from jigless.runs.replay import register
 from jigless.runs.sample_store import CycleRow, SampleStore
 from jigless.runs.trainer import BackgroundTrainer
-from jigless.skills.inhand_correction import Action
+from jigless.skills.inhand_correction import Action, meets_score
 
 __all__ = ["InhandRun", "InhandRunConfig", "StaleData"]
 
@@ -92,6 +96,8 @@ class InhandRun:
         self.trainer = BackgroundTrainer(config.automl, config.seed, worker=config.worker)
         self.model: InhandModel | None = None
         self.model_id: int | None = None
+        self.prior: InhandModel | None = None
+        """The model the cell had before the training set last restarted (see :meth:`_adapt`)."""
         self._generation = -1
         clearance = 0.5 * (self.setup.plan.bore_d_m - self.setup.plan.stub_d_m)
         self.stale = StaleData(clearance, config.stale_after)
@@ -103,7 +109,8 @@ class InhandRun:
         """A resumed run: the stale-data rule replayed over the stored rows, the newest model loaded, the
         training set handed to the trainer; truth rows past the store's last cycle dropped."""
         for row in self.store.rows():
-            self.stale.note(row)
+            if self.stale.note(row):
+                self._restart(row)
         latest = self.store.latest_model()
         if latest is not None and self._trained_since(latest[1]):
             self.model_id, self.model = latest
@@ -120,17 +127,50 @@ class InhandRun:
         if got is not None and got.generation > self._generation:
             self._generation = got.generation
             model = got.model
-            if model.n_samples and self._trained_since(model):
+            if model.n_samples and self._trained_since(model) and not self._adapted_wins(model):
                 self.model = model
                 self.model_id = self.store.add_model(model, cycle)
         return self.model
 
-    def _trained_since(self, model: InhandModel) -> bool:
-        """Whether ``model`` was trained on the current training set only (no stale samples)."""
-        current = self.store.samples(self.stale.since).p_hat
-        return bool(len(current)) and all(
-            np.min(np.linalg.norm(current - p, axis=1)) < 1e-12 for p in model.train_inputs
+    def _adapted_wins(self, scratch: InhandModel) -> bool:
+        """Whether the adapted model in use stays: it meets T_score and ``scratch`` (trained on the new
+        samples alone) does not yet."""
+        th, m = self.config.thresholds, self.model
+        return (
+            m is not None
+            and m.fresh_inputs is not None
+            and meets_score(m, th)
+            and not meets_score(scratch, th)
         )
+
+    def _restart(self, row: CycleRow) -> None:
+        """The training set restarted at ``row``: drop the model; keep the one the misses were measured
+        against as the prior of :meth:`_adapt` where it was trained from scratch and met T_score."""
+        if self.config.transfer and row.model_id is not None:
+            was = self.store.model(row.model_id)
+            if was.fresh_inputs is None and meets_score(was, self.config.thresholds):
+                self.prior = was
+        self.model, self.model_id = None, None
+
+    def _adapt(self, cycle: int) -> None:
+        """After a restart, while no model trained on the new samples alone meets T_score: the prior plus the
+        offset that fits the new samples (:func:`~jigless.learning.inhand_transfer.adapt`), scored on them."""
+        th, m = self.config.thresholds, self.model
+        if self.prior is None or (m is not None and m.fresh_inputs is None and meets_score(m, th)):
+            return
+        fresh = self.store.samples(self.stale.since)
+        if len(fresh) < MIN_TRANSFER_SAMPLES:
+            return
+        adapted = adapt(self.prior, fresh)
+        if m is None or m.fresh_inputs is not None or meets_score(adapted, th):
+            self.model, self.model_id = adapted, self.store.add_model(adapted, cycle)
+
+    def _trained_since(self, model: InhandModel) -> bool:
+        """Whether ``model`` was trained (an adapted one: its offset fit) on the current training set only
+        (no stale samples)."""
+        current = self.store.samples(self.stale.since).p_hat
+        own = model.train_inputs if model.fresh_inputs is None else model.fresh_inputs
+        return bool(len(current)) and all(np.min(np.linalg.norm(current - p, axis=1)) < 1e-12 for p in own)
 
     def run(self, progress: Callable[[CycleRow, CycleTruth, InhandModel | None], None] | None = None) -> None:
         """Run the cycles the store does not hold yet."""
@@ -143,14 +183,20 @@ class InhandRun:
                 f.write(json.dumps(line) + "\n")
                 f.flush()
                 os.fsync(f.fileno())
-            if self.stale.note(row):
-                self.model, self.model_id = None, None
-            if row.eps_inhand is not None:
-                self.trainer.submit(self.store.samples(self.stale.since))
-                if self.config.wait_for_training:
-                    self.trainer.drain()
+            self.learn(row)
             if progress is not None:
                 progress(row, truth, self.model)
+
+    def learn(self, row: CycleRow) -> None:
+        """What a stored cycle teaches: the stale-data rule, the trainer's new training set, the adapted
+        model after a restart."""
+        if self.stale.note(row):
+            self._restart(row)
+        if row.eps_inhand is not None:
+            self.trainer.submit(self.store.samples(self.stale.since))
+            if self.config.wait_for_training:
+                self.trainer.drain()
+            self._adapt(int(row.cycle or 0) + 1)
 
     def finish(self, timeout_s: float = 120.0) -> None:
         """Wait for the training still running and keep its model (after the last cycle)."""

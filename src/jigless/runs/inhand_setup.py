@@ -66,6 +66,9 @@ class InhandRunConfig:
         mastering_sigma_deg: the robot's mastering offsets, σ per joint [deg] (0: an exact robot).
         thresholds: Figure 3's T_score and T_datadrift. automl: the fit's settings.
         stale_after: deployed misses in a row that restart the training set [-].
+        transfer: after a restart, deploy the model from before it plus an offset fit to the new samples
+            while it meets T_score on them (:mod:`jigless.learning.inhand_transfer`; False: the paper's
+            way, a model trained on the new samples alone).
         worker: the trainer's worker (``process`` or ``thread``); wait_for_training: drain the trainer after
             each sample (a reproducible run; cycles then wait for training, which the paper's does not).
     """
@@ -81,6 +84,7 @@ class InhandRunConfig:
     thresholds: Thresholds = field(default_factory=Thresholds)
     automl: AutoMLConfig = field(default_factory=AutoMLConfig)
     stale_after: int = 2
+    transfer: bool = True
     worker: Literal["process", "thread"] = "process"
     wait_for_training: bool = False
 

@@ -87,6 +87,8 @@ class Thresholds:
             its stroke (Figure 7), whatever the grasp pose there: that axis's error is erased in the hand,
             and a model of it only has to keep the part within the jaws (T_MAE). Where the stroke runs along
             world x (tool yaw 0), ``("y",)`` asks R² of the in-hand error's one degree of freedom only.
+            ``()`` asks R² of no axis (T_MAE alone): R² is scale-free, so an error that hardly varies over
+            the pick area — which a constant correction fixes — never reaches T_R² however small the MAE.
     """
 
     r2_min: float = 0.9
@@ -98,8 +100,8 @@ class Thresholds:
     def __post_init__(self) -> None:
         if not (self.r2_min <= 1.0 and self.mae_max_m > 0 and self.datadrift_m > 0 and self.min_samples >= 1):
             raise ConfigError(f"impossible thresholds: {self}")
-        if not self.r2_axes or set(self.r2_axes) - set(AXES):
-            raise ConfigError(f"r2_axes must be some of {AXES}, got {self.r2_axes}")
+        if set(self.r2_axes) - set(AXES):
+            raise ConfigError(f"r2_axes must be some of {AXES} (or none), got {self.r2_axes}")
 
 
 class InhandPredictor(Protocol):
@@ -209,6 +211,17 @@ def decide(p_hat: Pose2, model: InhandPredictor | None, thresholds: Thresholds) 
         eps_star=eps_star,
         p_star=p - eps_star,
         nearest_m=nearest,
+    )
+
+
+def meets_score(model: InhandPredictor | None, thresholds: Thresholds) -> bool:
+    """Whether ``model`` has enough samples and meets T_score on every axis (:func:`decide`'s first two
+    tests; the data-drift test is P̂'s, per cycle)."""
+    if model is None or model.n_samples < thresholds.min_samples:
+        return False
+    return all(
+        not (axis in thresholds.r2_axes and s.r2 < thresholds.r2_min) and s.mae_m <= thresholds.mae_max_m
+        for axis, s in zip(AXES, model.scores, strict=True)
     )
 
 
