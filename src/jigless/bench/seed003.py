@@ -257,7 +257,12 @@ def headline(summary: dict[str, Any], _o: Seed003Options) -> str:
         back = f"recovered after {n} cycles" if n is not None else "not recovered by the last cycle"
         if not rec.get("deployed_before", 1):
             back = "no model was deployed before it"
-        s += f"; {summary['drift']} drift at cycle {summary['drift_at']}: {back}"
+        how = (
+            f" ({summary['adapted_deployments']} deployments of the adapted model)"
+            if summary.get("transfer", False)
+            else " (no transfer: the paper's way)"
+        )
+        s += f"; {summary['drift']} drift at cycle {summary['drift_at']}: {back}{how}"
     return s
 
 
