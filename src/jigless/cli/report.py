@@ -110,6 +110,11 @@ def replay(
         raise ConfigError(f"{target}: a replay is written as .mp4 or .gif")
     _line, record = select(trial_records(run_dir), trial)  # a bad trial number: one line, before any work
     length = float(record.get("cycle_time_s") or record.get("time_s") or 0.0) or None
+    if "started_at" in record and int(record["started_at"]) < int(record["index"]):  # (a seed 003 cycle)
+        out.print(
+            f"cycle {record['index']} follows from the cycles before it: re-running cycles "
+            f"{record['started_at']}–{int(record['index']) - 1} first (seconds each)"
+        )
     with lazy_bar("replaying (simulated s)") as update:
         r = run_replay(run_dir, trial, target, fps, speed, progress=lambda t: update(length, int(t)))
     idx = r.record.get("index", r.line)
