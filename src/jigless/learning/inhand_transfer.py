@@ -2,10 +2,11 @@
 
 The paper adapts to a changed cell (a knocked camera, a shifted station, §5) by collecting new samples until
 a model trained on them passes T_score again: at least eight corrective cycles, usually more. But the drifts
-it names are rigid: a camera mount knocked by a degree moves the refined grasp estimate by a near-constant
-amount over the pick area (the refinement looks from close by, on the camera's axis), and a station shifted
-along the fingers moves every label by the shift. What the old model learned — how the error varies over
-the pick area, from the robot's mastering and the camera's calibration — still holds; only its level moved.
+it names are rigid: a camera mount knocked by a degree moves every estimate the camera gives by nearly the
+same amount wherever the wheel lies (from the first look's 0.4 m, a few millimetres: on development seed 3
+every new label moved by 4–5 mm), and a station shifted along the fingers moves every label by the shift.
+What the old model learned — how the error varies over the pick area, from the robot's mastering and the
+camera's calibration — still holds; only its level moved.
 
 :func:`adapt` therefore fits the new samples as the old model plus a constant offset per axis (their mean
 residual) and scores it as the paper scores any model: leave-one-out cross-validation on the new samples
