@@ -102,19 +102,16 @@ def replay(
 ) -> None:
     """Re-run one trial of RUN_DIR from its configuration and seed and film it (the overview camera, the
     wrist camera inset, the step and phase on each frame); checks that the re-run ends as recorded."""
+    from jigless.runs.replay import KINDS, config_of, select, trial_records
     from jigless.runs.replay import replay as run_replay
-    from jigless.runs.replay import select, trial_records
 
     target = out_file or run_dir / "replays" / f"trial-{trial}.mp4"
     if target.suffix.lower() not in (".mp4", ".gif"):
         raise ConfigError(f"{target}: a replay is written as .mp4 or .gif")
     _line, record = select(trial_records(run_dir), trial)  # a bad trial number: one line, before any work
     length = float(record.get("cycle_time_s") or record.get("time_s") or 0.0) or None
-    if "started_at" in record and int(record["started_at"]) < int(record["index"]):  # (a seed 003 cycle)
-        out.print(
-            f"cycle {record['index']} follows from the cycles before it: re-running cycles "
-            f"{record['started_at']}–{int(record['index']) - 1} first (seconds each)"
-        )
+    if (note := KINDS[config_of(run_dir, record)[0]].before(record)) is not None:
+        out.print(note)
     with lazy_bar("replaying (simulated s)") as update:
         r = run_replay(run_dir, trial, target, fps, speed, progress=lambda t: update(length, int(t)))
     idx = r.record.get("index", r.line)

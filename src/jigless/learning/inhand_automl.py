@@ -156,6 +156,11 @@ class InhandModel:
     fresh_inputs: Array | None = None
 
     @property
+    def adapted(self) -> bool:
+        """Whether this model was adapted to a changed cell (not trained from scratch)."""
+        return self.fresh_inputs is not None
+
+    @property
     def n_samples(self) -> int:
         """Samples the model was trained on (after hygiene)."""
         return len(self.train_inputs)

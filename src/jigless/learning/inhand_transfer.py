@@ -45,7 +45,7 @@ def adapt(prior: InhandModel, fresh: Samples, min_samples: int = MIN_TRANSFER_SA
     n = len(fresh)
     if n < max(2, min_samples):
         raise InhandDataError(f"{n} fresh samples; an adapted model needs {max(2, min_samples)}")
-    if prior.fresh_inputs is not None:
+    if prior.adapted:
         raise InhandDataError("adapt the model trained from scratch, not one adapted already")
     base = np.asarray(prior.predict(fresh.p_hat), dtype=np.float64).reshape(-1, 2)
     resid = fresh.eps_inhand - base

@@ -27,7 +27,6 @@ names the run's configuration (``replays.json``) and the model the cycle read, s
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -36,6 +35,7 @@ import numpy as np
 
 from jigless.learning.inhand_automl import InhandModel
 from jigless.learning.inhand_transfer import MIN_TRANSFER_SAMPLES, adapt
+from jigless.runs.campaign import append_jsonl
 from jigless.runs.inhand_cycle import STORE, TRIALS, CycleTruth, start_cell, trial_line
 from jigless.runs.inhand_setup import InhandRunConfig
 from jigless.runs.replay import register
@@ -136,19 +136,14 @@ class InhandRun:
         """Whether the adapted model in use stays: it meets T_score and ``scratch`` (trained on the new
         samples alone) does not yet."""
         th, m = self.config.thresholds, self.model
-        return (
-            m is not None
-            and m.fresh_inputs is not None
-            and meets_score(m, th)
-            and not meets_score(scratch, th)
-        )
+        return m is not None and m.adapted and meets_score(m, th) and not meets_score(scratch, th)
 
     def _restart(self, row: CycleRow) -> None:
         """The training set restarted at ``row``: drop the model; keep the one the misses were measured
         against as the prior of :meth:`_adapt` where it was trained from scratch and met T_score."""
         if self.config.transfer and row.model_id is not None:
             was = self.store.model(row.model_id)
-            if was.fresh_inputs is None and meets_score(was, self.config.thresholds):
+            if not was.adapted and meets_score(was, self.config.thresholds):
                 self.prior = was
         self.model, self.model_id = None, None
 
@@ -156,20 +151,20 @@ class InhandRun:
         """After a restart, while no model trained on the new samples alone meets T_score: the prior plus the
         offset that fits the new samples (:func:`~jigless.learning.inhand_transfer.adapt`), scored on them."""
         th, m = self.config.thresholds, self.model
-        if self.prior is None or (m is not None and m.fresh_inputs is None and meets_score(m, th)):
+        if self.prior is None or (m is not None and not m.adapted and meets_score(m, th)):
             return
         fresh = self.store.samples(self.stale.since)
         if len(fresh) < MIN_TRANSFER_SAMPLES:
             return
         adapted = adapt(self.prior, fresh)
-        if m is None or m.fresh_inputs is not None or meets_score(adapted, th):
+        if m is None or m.adapted or meets_score(adapted, th):
             self.model, self.model_id = adapted, self.store.add_model(adapted, cycle)
 
     def _trained_since(self, model: InhandModel) -> bool:
         """Whether ``model`` was trained (an adapted one: its offset fit) on the current training set only
         (no stale samples)."""
         current = self.store.samples(self.stale.since).p_hat
-        own = model.train_inputs if model.fresh_inputs is None else model.fresh_inputs
+        own = model.fresh_inputs if model.fresh_inputs is not None else model.train_inputs
         return bool(len(current)) and all(np.min(np.linalg.norm(current - p, axis=1)) < 1e-12 for p in own)
 
     def run(self, progress: Callable[[CycleRow, CycleTruth, InhandModel | None], None] | None = None) -> None:
@@ -178,11 +173,7 @@ class InhandRun:
             model = self._current_model(k)
             row, truth = self.cycles.cycle(k, model, self.model_id)
             row = replace(row, cycle=self.store.append(row))  # committed before anything else happens
-            line = trial_line(row, truth, self.replay_key, self.started_at)
-            with self.truth_path.open("a") as f:
-                f.write(json.dumps(line) + "\n")
-                f.flush()
-                os.fsync(f.fileno())
+            append_jsonl(self.truth_path, trial_line(row, truth, self.replay_key, self.started_at))
             self.learn(row)
             if progress is not None:
                 progress(row, truth, self.model)

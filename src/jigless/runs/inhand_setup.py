@@ -114,10 +114,6 @@ class InhandRunConfig:
         am["estimators"] = tuple(am["estimators"])
         return cls(**d, thresholds=Thresholds(**th), automl=AutoMLConfig(**am))
 
-    def drifted(self, cycle: int) -> bool:
-        """Whether the drift has happened by the start of ``cycle``."""
-        return self.drift_at is not None and cycle >= self.drift_at
-
 
 @dataclass
 class InhandCellSetup:

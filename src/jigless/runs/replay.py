@@ -54,12 +54,14 @@ class TrialKind:
         errors: a result's evaluated errors [m], in order (compared within :data:`MATCH_TOL_M`).
         verdicts: a result's booleans (compared exactly).
         failed: whether a record is a failed trial.
+        before: what a person should know before a record's replay starts (None: nothing).
     """
 
     run: Callable[[Path, dict[str, Any], dict[str, Any], Recorder], dict[str, Any]]
     errors: Callable[[dict[str, Any]], list[float]]
     verdicts: Callable[[dict[str, Any]], list[bool]]
     failed: Callable[[dict[str, Any]], bool]
+    before: Callable[[dict[str, Any]], str | None] = lambda _r: None
 
 
 def _assembly(_run_dir: Path, cfg: dict[str, Any], record: dict[str, Any], rec: Recorder) -> dict[str, Any]:
@@ -81,6 +83,15 @@ def _td3(_run_dir: Path, cfg: dict[str, Any], record: dict[str, Any], rec: Recor
 
 def _joining(_run_dir: Path, cfg: dict[str, Any], record: dict[str, Any], rec: Recorder) -> dict[str, Any]:
     return replay_joining(cfg, int(record["trial"]), rec)
+
+
+def _cycle_before(r: dict[str, Any]) -> str | None:
+    start, k = int(r.get("started_at", 0)), int(r["index"])
+    if start >= k:
+        return None
+    return (
+        f"cycle {k} follows from the cycles before it: re-running cycles {start}–{k - 1} first (seconds each)"
+    )
 
 
 def _cycle_errors(r: dict[str, Any]) -> list[float]:
@@ -124,6 +135,7 @@ KINDS: dict[str, TrialKind] = {
         _cycle_errors,
         lambda r: [bool(r["seated"]), r["outcome"] == "ok", r["decision"] == "deploy"],
         lambda r: not r["seated"],
+        _cycle_before,
     ),
 }
 """Trial kinds that can be replayed, by the name a run directory records."""
